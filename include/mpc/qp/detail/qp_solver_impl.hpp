@@ -1,0 +1,453 @@
+// Member definitions of mpc::QpSolver; included at the end of
+// <mpc/qp/qp_solver.hpp>, which holds the interface and the documentation.
+#pragma once
+
+#include <mpc/qp/qp_solver.hpp>
+
+namespace mpc {
+
+template <typename Scalar, int NumVars, int MaxRows>
+QpSolver<Scalar, NumVars, MaxRows>::QpSolver() : QpSolver(NumVars, MaxRows) {
+  static_assert(NumVars != Eigen::Dynamic && MaxRows != Eigen::Dynamic,
+                "QpSolver(): give the sizes at run time when a template size is Dynamic");
+}
+
+template <typename Scalar, int NumVars, int MaxRows>
+QpSolver<Scalar, NumVars, MaxRows>::QpSolver(int num_vars, int max_rows)
+    : n_(num_vars), max_m_(max_rows) {
+  eigen_assert(num_vars > 0 && max_rows >= 0 && "QpSolver: sizes must be positive");
+  eigen_assert((NumVars == Eigen::Dynamic || NumVars == num_vars) &&
+               "QpSolver: num_vars disagrees with the template");
+  eigen_assert((MaxRows == Eigen::Dynamic || MaxRows == max_rows) &&
+               "QpSolver: max_rows disagrees with the template");
+  const int n = n_;
+  const int m = max_m_;
+  detail::allocate(hessian_, n, n);
+  detail::allocate(hinv_, n, n);
+  llt_ = Eigen::LLT<HessianMatrix>(n);
+  for (auto* v : {&f_, &lb_, &ub_, &x_unc_, &x_, &bound_mult_}) detail::allocate(*v, n, 1);
+  detail::allocate(at_, n, m);
+  detail::allocate(hinv_at_, n, m);
+  for (auto* v : {&la_, &ua_, &row_norm_, &row_value_, &row_mult_}) detail::allocate(*v, m, 1);
+  detail::allocate(have_direction_, m, 1);
+  for (auto* v : {&lambda_star_, &lambda_, &column_, &direction_}) detail::allocate(*v, n, 1);
+  detail::allocate(ws_constraint_, n, 1);
+  detail::allocate(ws_sign_, n, 1);
+  detail::allocate(active_, n + m, 1);
+  detail::allocate(warm_, n + m, 1);
+  ldl_.allocate(n);
+}
+
+// ---------------------------------------------------------------- setup
+
+template <typename Scalar, int NumVars, int MaxRows>
+template <typename DerivedH>
+QpStatus QpSolver<Scalar, NumVars, MaxRows>::setHessian(
+    const Eigen::MatrixBase<DerivedH>& hessian) {
+  hessian_ready_ = false;
+  if (hessian.rows() != n_ || hessian.cols() != n_ || !hessian.allFinite()) {
+    return QpStatus::InvalidInput;
+  }
+  hessian_ = hessian;
+  const Scalar scale = hessian_.cwiseAbs().maxCoeff();
+  const Scalar asymmetry = (hessian_ - hessian_.transpose()).cwiseAbs().maxCoeff();
+  if (asymmetry > std::sqrt(std::numeric_limits<Scalar>::epsilon()) * scale) {
+    return QpStatus::InvalidInput;
+  }
+  if (!(scale > Scalar(0))) return QpStatus::NotPositiveDefinite;
+  llt_.compute(hessian_);
+  if (llt_.info() != Eigen::Success) return QpStatus::NotPositiveDefinite;
+  hinv_.setIdentity();
+  llt_.solveInPlace(hinv_);
+  // Symmetrise so that Gram entries do not depend on argument order.
+  for (int j = 0; j < n_; ++j) {
+    for (int i = j + 1; i < n_; ++i) {
+      const Scalar mean = Scalar(0.5) * (hinv_(i, j) + hinv_(j, i));
+      hinv_(i, j) = mean;
+      hinv_(j, i) = mean;
+    }
+  }
+  // 1-norm condition number ‖H‖₁‖H⁻¹‖₁: beyond the limit, a Cholesky that
+  // "succeeded" on a singular matrix would give answers with no valid digits.
+  const Scalar norm_h = hessian_.cwiseAbs().colwise().sum().maxCoeff();
+  const Scalar norm_hinv = hinv_.cwiseAbs().colwise().sum().maxCoeff();
+  if (!(norm_h * norm_hinv <= settings.max_condition) || !hinv_.allFinite()) {
+    return QpStatus::NotPositiveDefinite;
+  }
+  hessian_ready_ = true;
+  return QpStatus::Optimal;
+}
+
+template <typename Scalar, int NumVars, int MaxRows>
+void QpSolver<Scalar, NumVars, MaxRows>::setWarmStart(const ActiveSet& active) {
+  if (active.size() != warm_.size()) return;
+  warm_ = active;
+  warm_pending_ = true;
+}
+
+// ---------------------------------------------------------------- solve
+
+template <typename Scalar, int NumVars, int MaxRows>
+template <typename DerivedF, typename DerivedL, typename DerivedU>
+QpStatus QpSolver<Scalar, NumVars, MaxRows>::solve(const Eigen::MatrixBase<DerivedF>& f,
+                                                    const Eigen::MatrixBase<DerivedL>& lb,
+                                                    const Eigen::MatrixBase<DerivedU>& ub) {
+  // An empty block of the (already allocated) row storage stands for "no rows".
+  return solve(f, lb, ub, at_.leftCols(0).transpose(), la_.head(0), ua_.head(0));
+}
+
+template <typename Scalar, int NumVars, int MaxRows>
+template <typename DerivedF, typename DerivedL, typename DerivedU, typename DerivedA,
+          typename DerivedLA, typename DerivedUA>
+QpStatus QpSolver<Scalar, NumVars, MaxRows>::solve(const Eigen::MatrixBase<DerivedF>& f,
+                                                    const Eigen::MatrixBase<DerivedL>& lb,
+                                                    const Eigen::MatrixBase<DerivedU>& ub,
+                                                    const Eigen::MatrixBase<DerivedA>& A,
+                                                    const Eigen::MatrixBase<DerivedLA>& lA,
+                                                    const Eigen::MatrixBase<DerivedUA>& uA) {
+  info_ = QpInfo<Scalar>{};
+  info_.warm_started = warm_pending_;
+  iteration_limit_ = settings.max_iterations > 0 ? settings.max_iterations
+                                                 : std::max(100, 5 * (n_ + max_m_));
+  if (!hessian_ready_ || !loadProblem(f, lb, ub, A, lA, uA)) {
+    warm_pending_ = false;
+    return fail(QpStatus::InvalidInput);
+  }
+  return finish(run());
+}
+
+template <typename Scalar, int NumVars, int MaxRows>
+template <typename DerivedF, typename DerivedL, typename DerivedU, typename DerivedA,
+          typename DerivedLA, typename DerivedUA>
+bool QpSolver<Scalar, NumVars, MaxRows>::loadProblem(const Eigen::MatrixBase<DerivedF>& f,
+                                                      const Eigen::MatrixBase<DerivedL>& lb,
+                                                      const Eigen::MatrixBase<DerivedU>& ub,
+                                                      const Eigen::MatrixBase<DerivedA>& A,
+                                                      const Eigen::MatrixBase<DerivedLA>& lA,
+                                                      const Eigen::MatrixBase<DerivedUA>& uA) {
+  const Eigen::Index m = A.rows();
+  if (f.size() != n_ || lb.size() != n_ || ub.size() != n_ || m > max_m_ ||
+      (m > 0 && A.cols() != n_) || lA.size() != m || uA.size() != m) {
+    m_ = 0;
+    return false;
+  }
+  m_ = static_cast<int>(m);
+  f_ = f;
+  lb_ = lb;
+  ub_ = ub;
+  if (m_ > 0) at_.leftCols(m_) = A.transpose();
+  la_.head(m_) = lA;
+  ua_.head(m_) = uA;
+  constexpr Scalar inf = std::numeric_limits<Scalar>::infinity();
+  // NaN fails every comparison, so each test is written to reject it.
+  for (int i = 0; i < n_; ++i) {
+    if (!(lb_(i) <= ub_(i)) || !(lb_(i) < inf) || !(ub_(i) > -inf)) return false;
+  }
+  for (int k = 0; k < m_; ++k) {
+    if (!(la_(k) <= ua_(k)) || !(la_(k) < inf) || !(ua_(k) > -inf)) return false;
+  }
+  if (!f_.allFinite()) return false;
+  if (m_ > 0 && !at_.leftCols(m_).allFinite()) return false;
+  for (int k = 0; k < m_; ++k) row_norm_(k) = at_.col(k).norm();
+  return true;
+}
+
+template <typename Scalar, int NumVars, int MaxRows>
+QpStatus QpSolver<Scalar, NumVars, MaxRows>::fail(QpStatus status) {
+  x_.setZero();
+  bound_mult_.setZero();
+  row_mult_.setZero();
+  active_.setZero();
+  info_.status = status;
+  return status;
+}
+
+template <typename Scalar, int NumVars, int MaxRows>
+bool QpSolver<Scalar, NumVars, MaxRows>::isEquality(int c) const {
+  return c < n_ ? lb_(c) == ub_(c) : la_(c - n_) == ua_(c - n_);
+}
+
+template <typename Scalar, int NumVars, int MaxRows>
+Scalar QpSolver<Scalar, NumVars, MaxRows>::activeValue(int c, int sign) const {
+  if (c < n_) return sign > 0 ? ub_(c) : lb_(c);
+  return sign > 0 ? ua_(c - n_) : la_(c - n_);
+}
+
+template <typename Scalar, int NumVars, int MaxRows>
+void QpSolver<Scalar, NumVars, MaxRows>::ensureDirection(int c) {
+  if (c < n_) return;  // a bound's H⁻¹e_i is a column of H⁻¹
+  const int k = c - n_;
+  if (have_direction_(k)) return;
+  hinv_at_.col(k).noalias() = hinv_ * at_.col(k);
+  have_direction_(k) = 1;
+}
+
+template <typename Scalar, int NumVars, int MaxRows>
+Scalar QpSolver<Scalar, NumVars, MaxRows>::gram(int c1, int c2) const {
+  if (c1 < n_ && c2 < n_) return hinv_(c1, c2);
+  if (c1 < n_) return hinv_at_(c1, c2 - n_);
+  if (c2 < n_) return hinv_at_(c2, c1 - n_);
+  return at_.col(c1 - n_).dot(hinv_at_.col(c2 - n_));
+}
+
+template <typename Scalar, int NumVars, int MaxRows>
+Scalar QpSolver<Scalar, NumVars, MaxRows>::normalValue(int c, const Vector& x) const {
+  return c < n_ ? x(c) : at_.col(c - n_).dot(x);
+}
+
+// Gram column of working-set position `position` against positions before it.
+template <typename Scalar, int NumVars, int MaxRows>
+void QpSolver<Scalar, NumVars, MaxRows>::gramColumnAt(int position, WorkVector& column,
+                                                       Scalar& diagonal) const {
+  const int c = ws_constraint_(position);
+  for (int i = 0; i < position; ++i) {
+    column(i) = Scalar(ws_sign_(position) * ws_sign_(i)) * gram(ws_constraint_(i), c);
+  }
+  diagonal = gram(c, c);
+}
+
+template <typename Scalar, int NumVars, int MaxRows>
+void QpSolver<Scalar, NumVars, MaxRows>::gramColumn(int c, int sign, WorkVector& column,
+                                                     Scalar& diagonal) const {
+  const int q = ldl_.size();
+  for (int i = 0; i < q; ++i) {
+    column(i) = Scalar(sign * ws_sign_(i)) * gram(ws_constraint_(i), c);
+  }
+  diagonal = gram(c, c);
+}
+
+// Appends c with side `sign` to the working set if it is linearly independent
+// of it; returns false (and changes nothing) when it is not.
+template <typename Scalar, int NumVars, int MaxRows>
+bool QpSolver<Scalar, NumVars, MaxRows>::tryAdd(int c, int sign, Scalar multiplier) {
+  const int q = ldl_.size();
+  if (q >= n_) return false;  // n independent constraints already span everything
+  ensureDirection(c);
+  Scalar diagonal;
+  gramColumn(c, sign, column_, diagonal);
+  const Scalar pivot = ldl_.tryAppend(column_, diagonal);
+  if (!(pivot > settings.pivot_tolerance * diagonal) || !(diagonal > Scalar(0))) return false;
+  ldl_.commit();
+  ws_constraint_(q) = c;
+  ws_sign_(q) = static_cast<signed char>(sign);
+  lambda_star_(q) = multiplier;
+  active_(c) = static_cast<signed char>(sign);
+  return true;
+}
+
+template <typename Scalar, int NumVars, int MaxRows>
+void QpSolver<Scalar, NumVars, MaxRows>::removeAt(int position) {
+  const int q = ldl_.size();
+  active_(ws_constraint_(position)) = 0;
+  for (int i = position + 1; i < q; ++i) {
+    ws_constraint_(i - 1) = ws_constraint_(i);
+    ws_sign_(i - 1) = ws_sign_(i);
+    lambda_star_(i - 1) = lambda_star_(i);
+  }
+  ldl_.remove(position);
+}
+
+// x = x₀ − H⁻¹ Σ λ*_i s_i a_i: the primal point of the current multipliers.
+template <typename Scalar, int NumVars, int MaxRows>
+void QpSolver<Scalar, NumVars, MaxRows>::primalFromMultipliers() {
+  x_ = x_unc_;
+  const int q = ldl_.size();
+  for (int i = 0; i < q; ++i) {
+    const int c = ws_constraint_(i);
+    const Scalar weight = lambda_star_(i) * Scalar(ws_sign_(i));
+    if (c < n_) {
+      x_.noalias() -= weight * hinv_.col(c);
+    } else {
+      x_.noalias() -= weight * hinv_at_.col(c - n_);
+    }
+  }
+}
+
+// Finds the constraint outside the working set with the largest violation
+// (rows scaled by ‖a‖ so that a row's scale does not decide). Also records A x.
+// A violation counts only above primal_tolerance · (1 + max(|b|, ‖a‖‖x‖∞)):
+// aᵀx carries rounding of order ε‖a‖‖x‖, and a dependent constraint that is
+// violated by rounding alone would otherwise be reported as infeasibility.
+template <typename Scalar, int NumVars, int MaxRows>
+bool QpSolver<Scalar, NumVars, MaxRows>::mostViolated(int& constraint, int& sign) {
+  const Scalar tol = settings.primal_tolerance;
+  const Scalar x_scale = x_.cwiseAbs().maxCoeff();
+  Scalar worst = Scalar(0);
+  constraint = -1;
+  auto consider = [&](int c, Scalar value, Scalar lower, Scalar upper, Scalar norm) {
+    if (active_(c) != 0) return;
+    const Scalar rounding = norm * x_scale;
+    const Scalar below = lower - value;
+    const Scalar above = value - upper;
+    if (below > tol * (Scalar(1) + std::max(std::abs(lower), rounding)) && below > worst * norm) {
+      worst = below / norm;
+      constraint = c;
+      sign = -1;
+    } else if (above > tol * (Scalar(1) + std::max(std::abs(upper), rounding)) &&
+               above > worst * norm) {
+      worst = above / norm;
+      constraint = c;
+      sign = 1;
+    }
+  };
+  for (int i = 0; i < n_; ++i) consider(i, x_(i), lb_(i), ub_(i), Scalar(1));
+  constexpr Scalar tiny = std::numeric_limits<Scalar>::min();
+  for (int k = 0; k < m_; ++k) {
+    row_value_(k) = at_.col(k).dot(x_);
+    consider(n_ + k, row_value_(k), la_(k), ua_(k), std::max(row_norm_(k), tiny));
+  }
+  return constraint >= 0;
+}
+
+// Rebuilds the LDLᵀ factor of the working set from fresh Gram entries.
+// Returns true (so that it can sit in a condition that then retries an add).
+template <typename Scalar, int NumVars, int MaxRows>
+bool QpSolver<Scalar, NumVars, MaxRows>::refactor() {
+  const int q = ldl_.size();
+  ldl_.clear();
+  for (int i = 0; i < q; ++i) {
+    Scalar diagonal;
+    gramColumnAt(i, column_, diagonal);
+    ldl_.tryAppend(column_, diagonal);
+    ldl_.commit();
+  }
+  return true;
+}
+
+template <typename Scalar, int NumVars, int MaxRows>
+QpStatus QpSolver<Scalar, NumVars, MaxRows>::run() {
+  x_unc_.noalias() = hinv_ * f_;
+  x_unc_ = -x_unc_;
+  ldl_.clear();
+  active_.setZero();
+  have_direction_.head(m_).setZero();
+
+  if (warm_pending_) {
+    warm_pending_ = false;
+    for (int c = 0; c < n_ + m_; ++c) {
+      const int sign = warm_(c) > 0 ? 1 : (warm_(c) < 0 ? -1 : 0);
+      if (sign != 0) tryAdd(c, sign, Scalar(0));
+    }
+  }
+
+  for (;;) {
+    const int q = ldl_.size();
+    // 1. Multipliers that make every working constraint active:
+    //    G λ = N_W x₀ − b_W, the stationary point of the restricted dual.
+    for (int i = 0; i < q; ++i) {
+      const int c = ws_constraint_(i);
+      const int s = ws_sign_(i);
+      lambda_(i) = Scalar(s) * (normalValue(c, x_unc_) - activeValue(c, s));
+    }
+    ldl_.solve(lambda_, lambda_);
+
+    // 2. Dual feasibility. A negative inequality multiplier: step from λ*
+    //    towards λ until the first one reaches zero, and drop it.
+    int blocking = -1;
+    Scalar step = Scalar(1);
+    for (int i = 0; i < q; ++i) {
+      if (isEquality(ws_constraint_(i)) || !(lambda_(i) < -settings.dual_tolerance)) continue;
+      const Scalar ratio =
+          std::max(Scalar(0), lambda_star_(i) / (lambda_star_(i) - lambda_(i)));
+      if (blocking < 0 || ratio < step) {
+        step = ratio;
+        blocking = i;
+      }
+    }
+    if (blocking >= 0) {
+      if (++info_.iterations > iteration_limit_) return QpStatus::IterationLimit;
+      for (int i = 0; i < q; ++i) lambda_star_(i) += step * (lambda_(i) - lambda_star_(i));
+      removeAt(blocking);
+      continue;
+    }
+
+    // λ is dual feasible: take it. x is now the minimiser with W active.
+    lambda_star_.head(q) = lambda_.head(q);
+    primalFromMultipliers();
+
+    // 3. Primal feasibility: none violated means every KKT condition holds.
+    int c = -1;
+    int sign = 0;
+    if (!mostViolated(c, sign)) return QpStatus::Optimal;
+    if (++info_.iterations > iteration_limit_) return QpStatus::IterationLimit;
+    // A pivot that looks dependent may be rounding accumulated over many
+    // updates of the factor: rebuild it once from the Gram entries and retry.
+    if (tryAdd(c, sign, Scalar(0)) || (refactor() && tryAdd(c, sign, Scalar(0)))) continue;
+
+    // 4. c depends on W: n_c = Σ p_i n_i. Raising λ_c by t while lowering λ_W
+    //    by t·p keeps x and improves the dual by t times c's violation, so
+    //    either a member of W reaches zero and leaves, or the dual is
+    //    unbounded and the primal infeasible.
+    for (int attempt = 0; attempt < n_; ++attempt) {
+      const int qq = ldl_.size();
+      ensureDirection(c);
+      Scalar diagonal;
+      gramColumn(c, sign, column_, diagonal);
+      ldl_.solve(column_, direction_);
+      int leaving = -1;
+      Scalar t = Scalar(0);
+      for (int i = 0; i < qq; ++i) {
+        if (isEquality(ws_constraint_(i)) || !(direction_(i) > Scalar(0))) continue;
+        const Scalar ratio = lambda_star_(i) / direction_(i);
+        if (leaving < 0 || ratio < t) {
+          t = ratio;
+          leaving = i;
+        }
+      }
+      if (leaving < 0) return QpStatus::Infeasible;
+      t = std::max(t, Scalar(0));
+      for (int i = 0; i < qq; ++i) lambda_star_(i) -= t * direction_(i);
+      removeAt(leaving);
+      if (++info_.iterations > iteration_limit_) return QpStatus::IterationLimit;
+      if (tryAdd(c, sign, t)) break;
+    }
+  }
+}
+
+template <typename Scalar, int NumVars, int MaxRows>
+QpStatus QpSolver<Scalar, NumVars, MaxRows>::finish(QpStatus status) {
+  const int q = ldl_.size();
+  if (status != QpStatus::Optimal) primalFromMultipliers();
+  if (!x_.allFinite()) return fail(QpStatus::NotPositiveDefinite);
+
+  bound_mult_.setZero();
+  row_mult_.head(m_).setZero();
+  Scalar held = Scalar(0);  // Σ y_c · a_cᵀx over the working set
+  for (int i = 0; i < q; ++i) {
+    const int c = ws_constraint_(i);
+    const Scalar y = lambda_star_(i) * Scalar(ws_sign_(i));
+    if (status == QpStatus::Optimal && c < n_) x_(c) = activeValue(c, ws_sign_(i));
+    if (c < n_) {
+      bound_mult_(c) = y;
+    } else {
+      row_mult_(c - n_) = y;
+    }
+  }
+  Scalar violation = Scalar(0);
+  for (int i = 0; i < n_; ++i) {
+    violation = std::max({violation, lb_(i) - x_(i), x_(i) - ub_(i)});
+    held += bound_mult_(i) * x_(i);
+  }
+  for (int k = 0; k < m_; ++k) {
+    row_value_(k) = at_.col(k).dot(x_);
+    violation = std::max({violation, la_(k) - row_value_(k), row_value_(k) - ua_(k)});
+    held += row_mult_(k) * row_value_(k);
+  }
+  info_.primal_residual = violation;
+  info_.active_constraints = q;
+  if (settings.compute_residuals) {
+    // Reuse x_unc_ as scratch: it is not needed after the solve.
+    x_unc_.noalias() = hessian_.template selfadjointView<Eigen::Lower>() * x_;
+    info_.objective = Scalar(0.5) * x_.dot(x_unc_) + f_.dot(x_);
+    x_unc_ += f_ + bound_mult_;
+    if (m_ > 0) x_unc_.noalias() += at_.leftCols(m_) * row_mult_.head(m_);
+    info_.dual_residual = x_unc_.cwiseAbs().maxCoeff();
+  } else {
+    // With Hx = −f − y_b − Aᵀy_r: ½xᵀHx + fᵀx = ½fᵀx − ½ Σ y_c a_cᵀx.
+    info_.objective = Scalar(0.5) * (f_.dot(x_) - held);
+  }
+  info_.status = status;
+  return status;
+}
+
+}  // namespace mpc
