@@ -1,0 +1,36 @@
+# Benchmarks.
+#
+#   qp_replay     benchmarks/qp_replay.cpp, a plain executable (no Google
+#                 Benchmark) that replays recorded QP sequences (*.qpseq)
+#   bench_<name>  every benchmarks/bench_*.cpp, one Google Benchmark
+#                 executable each (the file provides BENCHMARK_MAIN())
+#
+# Targets exist only for the files that exist, so a missing file never
+# breaks the build. All see MPC_TEST_DATA_DIR (tests/data) for input data.
+
+set(_data_dir "${PROJECT_SOURCE_DIR}/tests/data")
+
+# Watch the directory so that adding a source file re-runs CMake.
+file(GLOB _benchmark_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cpp")
+
+function(mpc_benchmark_common target)
+  target_link_libraries(${target} PRIVATE mpc::sim)
+  target_compile_definitions(${target} PRIVATE MPC_TEST_DATA_DIR="${_data_dir}")
+  mpc_set_warnings(${target})
+endfunction()
+
+if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/qp_replay.cpp")
+  add_executable(qp_replay qp_replay.cpp)
+  mpc_benchmark_common(qp_replay)
+endif()
+
+file(GLOB MPC_BENCH_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp")
+if(MPC_BENCH_SOURCES)
+  find_package(benchmark 1.7 CONFIG REQUIRED)
+  foreach(source IN LISTS MPC_BENCH_SOURCES)
+    get_filename_component(name "${source}" NAME_WE)
+    add_executable(${name} "${source}")
+    target_link_libraries(${name} PRIVATE benchmark::benchmark)
+    mpc_benchmark_common(${name})
+  endforeach()
+endif()

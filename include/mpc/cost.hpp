@@ -1,0 +1,58 @@
+// The three-term cost of the paper (eq. 11) in the condensed variables:
+// J = (Ŷ−Y_d)ᵀQ(Ŷ−Y_d) + ÛᵀRÛ + ΔÛᵀSΔÛ = ½ÛᵀHÛ + fᵀÛ + const.
+#pragma once
+
+#include <mpc/detail/storage.hpp>
+#include <mpc/prediction.hpp>
+
+namespace mpc {
+
+/// H and the linear maps that give f from what changes each step:
+///
+///     H = 2 (ΦᵀQΦ + R + DᵀSD)                        (Φ = C'B', constant)
+///     f = F_x x̄₀ + F_r Y_d + F_u u_prev
+///       = 2ΦᵀQ(C'A'x̄₀ − Y_d) − 2DᵀS d₀,   d₀ = (u_prev, 0, …, 0)
+///
+/// with D the block first difference (ΔÛ = DÛ − d₀: Δû₀ = û₀ − u_prev,
+/// Δûᵢ = ûᵢ − ûᵢ₋₁). DESIGN.md §2 derives it.
+template <typename Scalar, int N>
+struct QuadraticCost {
+  static constexpr int num_inputs = input_size * N;
+  detail::Matrix<Scalar, num_inputs, num_inputs> hessian;                    ///< H, 3N×3N
+  detail::Matrix<Scalar, num_inputs, state_size> gradient_from_state;        ///< F_x, 3N×6
+  detail::Matrix<Scalar, num_inputs, num_inputs> gradient_from_reference;    ///< F_r, 3N×3N
+  detail::Matrix<Scalar, num_inputs, input_size> gradient_from_previous_input;  ///< F_u, 3N×3
+
+  void allocate() {
+    detail::allocate(hessian, num_inputs, num_inputs);
+    detail::allocate(gradient_from_state, num_inputs, state_size);
+    detail::allocate(gradient_from_reference, num_inputs, num_inputs);
+    detail::allocate(gradient_from_previous_input, num_inputs, input_size);
+  }
+};
+
+/// Builds the cost from the prediction matrices and full 3N×3N weights
+/// (Q ≥ 0 on positions, R > 0 on inputs, S ≥ 0 on input changes). Setup code:
+/// it may allocate temporaries for large N.
+template <typename Scalar, int N, typename DerivedQ, typename DerivedR, typename DerivedS>
+void buildCost(const PredictionMatrices<Scalar, N>& prediction,
+               const Eigen::MatrixBase<DerivedQ>& q, const Eigen::MatrixBase<DerivedR>& r,
+               const Eigen::MatrixBase<DerivedS>& s, QuadraticCost<Scalar, N>& out) {
+  constexpr int n = input_size * N;
+  out.allocate();
+  const auto& phi = prediction.position_from_input;
+  // D: identity on the diagonal blocks, −I below them.
+  Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> d =
+      Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>::Identity(n, n);
+  for (int i = input_size; i < n; ++i) d(i, i - input_size) = Scalar(-1);
+  const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> phi_t_q = phi.transpose() * q;
+  out.hessian = Scalar(2) * (phi_t_q * phi + r + d.transpose() * s * d);
+  // Exact symmetry: the solver checks it, and rounding in the products breaks it.
+  out.hessian = (Scalar(0.5) * (out.hessian + out.hessian.transpose())).eval();
+  out.gradient_from_state = Scalar(2) * phi_t_q * prediction.position_from_state;
+  out.gradient_from_reference = Scalar(-2) * phi_t_q;
+  // −2DᵀS d₀ with d₀ = E u_prev, E = [I; 0; …]: the first three columns of −2DᵀS.
+  out.gradient_from_previous_input = (Scalar(-2) * d.transpose() * s).leftCols(input_size);
+}
+
+}  // namespace mpc

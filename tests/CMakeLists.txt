@@ -1,0 +1,101 @@
+# Catch2 (v2) tests and the package-consumer tests.
+#
+#   mpc_tests        tests/main.cpp + tests/test_*.cpp
+#   mpc_alloc_tests  tests/main.cpp + tests/alloc_*.cpp, every object built
+#                    with EIGEN_RUNTIME_NO_MALLOC (a separate binary: the
+#                    macro changes Eigen's inline functions, so mixing it
+#                    with ordinary objects would break the ODR) and without
+#                    NDEBUG, since Eigen reports a forbidden allocation with
+#                    eigen_assert. It links mpc::sim_no_malloc, the harness
+#                    built the same way.
+#
+# Test files see MPC_TEST_DATA_DIR (absolute path of tests/data, no trailing
+# slash) and can include helpers from tests/ with #include "name.hpp".
+
+find_package(Catch2 2 CONFIG REQUIRED)
+include(Catch)
+
+file(GLOB MPC_TEST_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp")
+file(GLOB MPC_ALLOC_TEST_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/alloc_*.cpp")
+
+set(MPC_TEST_TIMEOUT 600 CACHE STRING "Timeout in seconds of each test")
+
+# Catch2's main does not include Eigen, so one object serves both binaries.
+if(MPC_TEST_SOURCES OR MPC_ALLOC_TEST_SOURCES)
+  add_library(mpc_catch_main OBJECT main.cpp)
+  target_link_libraries(mpc_catch_main PRIVATE Catch2::Catch2)
+  mpc_set_warnings(mpc_catch_main)
+endif()
+
+function(mpc_add_test_executable name sim_target prefix)
+  add_executable(${name} ${ARGN} $<TARGET_OBJECTS:mpc_catch_main>)
+  target_link_libraries(${name} PRIVATE mpc::mpc ${sim_target} Catch2::Catch2)
+  target_include_directories(${name} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
+  target_compile_definitions(${name} PRIVATE MPC_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+  mpc_set_warnings(${name})
+  catch_discover_tests(
+    ${name}
+    TEST_PREFIX "${prefix}"
+    WORKING_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}"
+    PROPERTIES TIMEOUT ${MPC_TEST_TIMEOUT} LABELS ${name})
+endfunction()
+
+if(MPC_TEST_SOURCES)
+  mpc_add_test_executable(mpc_tests mpc::sim "" ${MPC_TEST_SOURCES})
+endif()
+
+if(MPC_ALLOC_TEST_SOURCES)
+  # EIGEN_RUNTIME_NO_MALLOC and -UNDEBUG come with mpc::sim_no_malloc.
+  mpc_add_test_executable(mpc_alloc_tests mpc::sim_no_malloc "alloc/" ${MPC_ALLOC_TEST_SOURCES})
+endif()
+
+# ---- Consume the package the way users do (tests/consumer/) ----
+#
+# Chain 1 (find_package): install this build tree into a scratch prefix,
+# configure the consumer against it, build it, run it.
+# Chain 2 (add_subdirectory): configure the consumer with this source tree
+# added as a subdirectory, build it, run it.
+# Each step is a CTest fixture of the next, so a failure names its step.
+
+set(_consumer_src "${CMAKE_CURRENT_SOURCE_DIR}/consumer")
+set(_consumer_root "${CMAKE_CURRENT_BINARY_DIR}/consumer")
+set(_install_prefix "${_consumer_root}/prefix")
+set(_consumer_common_args
+    -G "${CMAKE_GENERATOR}"
+    "-DCMAKE_CXX_COMPILER=${CMAKE_CXX_COMPILER}"
+    "-DCMAKE_BUILD_TYPE=${CMAKE_BUILD_TYPE}")
+
+# mpc_add_consumer_chain(<mode> <fixture-required-by-configure> <extra cmake args>...)
+function(mpc_add_consumer_chain mode first_fixture)
+  set(build_dir "${_consumer_root}/${mode}")
+  add_test(NAME consumer.${mode}.configure
+           COMMAND "${CMAKE_COMMAND}" --fresh -S "${_consumer_src}" -B "${build_dir}"
+                   ${_consumer_common_args} ${ARGN})
+  add_test(NAME consumer.${mode}.build
+           COMMAND "${CMAKE_COMMAND}" --build "${build_dir}" --clean-first)
+  add_test(NAME consumer.${mode}.run COMMAND "${build_dir}/app")
+
+  set(configure_props FIXTURES_SETUP consumer_${mode}_configured)
+  if(first_fixture)
+    list(APPEND configure_props FIXTURES_REQUIRED ${first_fixture})
+  endif()
+  set_tests_properties(consumer.${mode}.configure PROPERTIES ${configure_props})
+  set_tests_properties(consumer.${mode}.build PROPERTIES FIXTURES_REQUIRED consumer_${mode}_configured
+                                                         FIXTURES_SETUP consumer_${mode}_built)
+  set_tests_properties(consumer.${mode}.run PROPERTIES FIXTURES_REQUIRED consumer_${mode}_built)
+  set_tests_properties(consumer.${mode}.configure consumer.${mode}.build consumer.${mode}.run
+                       PROPERTIES LABELS consumer TIMEOUT ${MPC_TEST_TIMEOUT})
+endfunction()
+
+if(MPC_INSTALL)
+  add_test(NAME consumer.install.clean
+           COMMAND "${CMAKE_COMMAND}" -E rm -rf "${_install_prefix}")
+  add_test(NAME consumer.install
+           COMMAND "${CMAKE_COMMAND}" --install "${PROJECT_BINARY_DIR}" --prefix "${_install_prefix}")
+  set_tests_properties(consumer.install.clean PROPERTIES FIXTURES_SETUP mpc_install_clean)
+  set_tests_properties(consumer.install PROPERTIES FIXTURES_REQUIRED mpc_install_clean
+                                                   FIXTURES_SETUP mpc_installed)
+  set_tests_properties(consumer.install.clean consumer.install PROPERTIES LABELS consumer)
+  mpc_add_consumer_chain(find_package mpc_installed "-DCMAKE_PREFIX_PATH=${_install_prefix}")
+endif()
+mpc_add_consumer_chain(add_subdirectory "" "-DMPC_CONSUMER_USE_SUBDIRECTORY=${PROJECT_SOURCE_DIR}")
