@@ -274,6 +274,9 @@ class Planner {
   QuadraticCost<Scalar, N> cost_;
   InputsVector lower_, upper_;  ///< 3N input bounds (eq. 16)
   HardSolver hard_;             ///< holds H⁻¹ of the step QP
+  /// H⁻¹Φᵀ (3N×3N): columns 3(i−1)…3i−1 map a sample-i row's normal n to
+  /// H⁻¹aᵀ, so a row costs the solver O(N) instead of an O(N²) product.
+  detail::Matrix<Scalar, num_inputs, num_inputs> hinv_phi_t_;
   SoftSolver soft_;             ///< the same QP plus one slack variable
 
   // Between steps.
@@ -282,6 +285,9 @@ class Planner {
   PathSmoother<Scalar> smoother_;
   InputVector previous_input_ = InputVector::Zero();
   bool has_plan_ = false;
+  std::array<ObstacleRowInfo, max_rows> last_rows_{};  ///< the previous step's rows …
+  std::array<signed char, max_rows> last_row_sides_{};  ///< … and their final QP sides
+  int last_num_rows_ = 0;
   InputsVector plan_inputs_;  ///< 3N, the last plan's inputs (shift fallback)
   detail::Matrix<Scalar, state_size, N> plan_states_;  ///< 6×N, the last plan x̂₁ … x̂_N
 
@@ -291,6 +297,8 @@ class Planner {
   InputsVector inputs_;         ///< 3N, Û being evaluated
   detail::Matrix<Scalar, position_size, N> points_;  ///< 3×N, linearisation point per sample
   RowMatrix rows_;              ///< max_rows×3N, obstacle rows a
+  detail::Matrix<Scalar, num_inputs, max_rows> row_directions_;  ///< 3N×max_rows, H⁻¹aᵀ per row
+  detail::Matrix<Scalar, num_inputs + 1, max_rows> soft_directions_;  ///< the same with slack
   RowBounds row_lower_, row_upper_;  ///< max_rows, r + nᵀ(O − C A^i x₀) and +inf
   SoftRowMatrix soft_rows_;     ///< rows with the slack column
   detail::Vector<Scalar, num_inputs + 1> soft_gradient_, soft_lower_, soft_upper_;

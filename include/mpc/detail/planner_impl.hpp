@@ -33,6 +33,9 @@ Planner<N, Scalar, MaxObstacles>::Planner(const Config& config)
   detail::allocate(row_upper_, max_rows, 1);
   row_upper_.setConstant(std::numeric_limits<Scalar>::infinity());
   detail::allocate(soft_rows_, max_rows, num_inputs + 1);
+  detail::allocate(row_directions_, num_inputs, max_rows);
+  detail::allocate(soft_directions_, num_inputs + 1, max_rows);
+  detail::allocate(hinv_phi_t_, num_inputs, num_inputs);
   detail::allocate(soft_gradient_, num_inputs + 1, 1);
   detail::allocate(soft_lower_, num_inputs + 1, 1);
   detail::allocate(soft_upper_, num_inputs + 1, 1);
@@ -104,6 +107,7 @@ ConfigIssue Planner<N, Scalar, MaxObstacles>::factor() {
   soft_hessian.topLeftCorner(num_inputs, num_inputs) = cost_.hessian;
   soft_hessian(num_inputs, num_inputs) = config_.slack_weight;
   if (soft_.setHessian(soft_hessian) != QpStatus::Optimal) return ConfigIssue::Hessian;
+  hinv_phi_t_.noalias() = hard_.hessianInverse() * prediction_.position_from_input.transpose();
   return ConfigIssue::None;
 }
 
@@ -330,13 +334,16 @@ bool Planner<N, Scalar, MaxObstacles>::addRow(int obstacle, int sample,
   tangentNormal(point, centre, fallback, normal);
   const int first_row = position_size * (sample - 1);
   rows_.row(k).setZero();
-  rows_.row(k).head(input_size * sample).noalias() =
-      normal.transpose() * prediction_.position_from_input.block(first_row, 0, position_size,
-                                                                 input_size * sample);
+  for (int c = 0; c < input_size * sample; ++c) {
+    rows_(k, c) = normal.dot(prediction_.position_from_input.template block<position_size, 1>(
+        first_row, c));
+  }
   const Position<Scalar> free_position =
       prediction_.position_from_state.template middleRows<position_size>(first_row) * x0;
   row_lower_(k) = obstacles_[static_cast<std::size_t>(obstacle)].radius +
                   normal.dot(centre - free_position);
+  row_directions_.col(k).noalias() =
+      hinv_phi_t_.middleCols(first_row, position_size) * normal;
   result_.rows[static_cast<std::size_t>(k)] = ObstacleRowInfo{obstacle, sample};
   ++result_.num_rows;
   return true;
@@ -411,21 +418,37 @@ bool Planner<N, Scalar, MaxObstacles>::solveHard(bool warm) {
   if (warm) {
     const auto& last = hard_.activeSet();
     const bool same_step = result_.qp_solves > 0;
-    for (int i = 0; i < num_inputs; ++i) {
-      const int from = same_step ? i : std::min(i + input_size, num_inputs - input_size + i % 3);
-      warm_(i) = last(from);
-    }
-    for (int k = 0; k < max_rows; ++k) {
-      warm_(num_inputs + k) =
-          k < m ? (same_step && last(num_inputs + k) == 0 && k < hard_.numRows()
-                       ? static_cast<signed char>(0)
-                       : static_cast<signed char>(QpSide::Lower))
-                : static_cast<signed char>(0);
+    if (same_step) {
+      // A refinement: the rows so far keep their sides, new ones start active.
+      warm_.head(num_inputs) = last.head(num_inputs);
+      for (int k = 0; k < max_rows; ++k) {
+        const bool known = k < hard_.numRows();
+        warm_(num_inputs + k) = k >= m ? static_cast<signed char>(0)
+                                : known ? last(num_inputs + k)
+                                        : static_cast<signed char>(QpSide::Lower);
+      }
+    } else {
+      // A new step: bounds move one stage forward (the last stage repeats);
+      // a row takes the side its predecessor at the same absolute time had.
+      for (int i = 0; i < num_inputs; ++i) {
+        warm_(i) = last(i < num_inputs - input_size ? i + input_size : i);
+      }
+      for (int k = 0; k < max_rows; ++k) warm_(num_inputs + k) = 0;
+      for (int k = 0; k < m; ++k) {
+        const ObstacleRowInfo& row = result_.rows[static_cast<std::size_t>(k)];
+        for (int j = 0; j < last_num_rows_; ++j) {
+          const ObstacleRowInfo& before = last_rows_[static_cast<std::size_t>(j)];
+          if (before.obstacle == row.obstacle && before.sample == row.sample + 1) {
+            warm_(num_inputs + k) = last_row_sides_[static_cast<std::size_t>(j)];
+          }
+        }
+      }
     }
     hard_.setWarmStart(warm_);
   }
-  const QpStatus status = hard_.solve(gradient_, lower_, upper_, rows_.topRows(m),
-                                      row_lower_.head(m), row_upper_.head(m));
+  const QpStatus status =
+      hard_.solve(gradient_, lower_, upper_, rows_.topRows(m), row_lower_.head(m),
+                  row_upper_.head(m), row_directions_.leftCols(m));
   ++result_.qp_solves;
   result_.qp = hard_.info();
   if (status != QpStatus::Optimal) return false;
@@ -443,9 +466,12 @@ bool Planner<N, Scalar, MaxObstacles>::solveSoft() {
   soft_gradient_(num_inputs) = config_.slack_penalty;
   soft_rows_.topLeftCorner(m, num_inputs) = rows_.topRows(m);
   soft_rows_.col(num_inputs).head(m).setConstant(Scalar(1));
+  // H_soft = blockdiag(H, w), so H_soft⁻¹[a 1]ᵀ = (H⁻¹aᵀ, 1/w).
+  soft_directions_.topLeftCorner(num_inputs, m) = row_directions_.leftCols(m);
+  soft_directions_.row(num_inputs).head(m).setConstant(Scalar(1) / config_.slack_weight);
   const QpStatus status =
       soft_.solve(soft_gradient_, soft_lower_, soft_upper_, soft_rows_.topRows(m),
-                  row_lower_.head(m), row_upper_.head(m));
+                  row_lower_.head(m), row_upper_.head(m), soft_directions_.leftCols(m));
   ++result_.qp_solves;
   result_.qp = soft_.info();
   if (status != QpStatus::Optimal) return false;
@@ -494,6 +520,13 @@ void Planner<N, Scalar, MaxObstacles>::finishStep(const StateVector& x0) {
   result_.command = inputs_.template head<3>();
   result_.min_clearance = clearance();
   previous_input_ = result_.command;
+  last_num_rows_ = result_.num_rows;
+  for (int k = 0; k < result_.num_rows; ++k) {
+    last_rows_[static_cast<std::size_t>(k)] = result_.rows[static_cast<std::size_t>(k)];
+    last_row_sides_[static_cast<std::size_t>(k)] =
+        result_.fallback == Fallback::None ? hard_.activeSet()(num_inputs + k)
+                                           : static_cast<signed char>(0);
+  }
   plan_inputs_ = inputs_;
   plan_states_ = result_.predicted_states;
   has_plan_ = true;

@@ -104,6 +104,17 @@ class QpSolver {
                  const Eigen::MatrixBase<DerivedU>& ub, const Eigen::MatrixBase<DerivedA>& A,
                  const Eigen::MatrixBase<DerivedLA>& lA, const Eigen::MatrixBase<DerivedUA>& uA);
 
+  /// As above, with the caller's H⁻¹Aᵀ (n×m) for the rows. A row entering the
+  /// active set then costs O(n) instead of an O(n²) product with H⁻¹ — worth
+  /// it when rows come from a structure whose H⁻¹-image is precomputed, as
+  /// the planner's obstacle rows are. The result is the same either way.
+  template <typename DerivedF, typename DerivedL, typename DerivedU, typename DerivedA,
+            typename DerivedLA, typename DerivedUA, typename DerivedD>
+  QpStatus solve(const Eigen::MatrixBase<DerivedF>& f, const Eigen::MatrixBase<DerivedL>& lb,
+                 const Eigen::MatrixBase<DerivedU>& ub, const Eigen::MatrixBase<DerivedA>& A,
+                 const Eigen::MatrixBase<DerivedLA>& lA, const Eigen::MatrixBase<DerivedUA>& uA,
+                 const Eigen::MatrixBase<DerivedD>& row_directions);
+
   /// Starts the next solve from `active` (for example the previous solve's
   /// activeSet(), shifted one MPC stage). Constraints that are dependent or
   /// out of range for the next problem are skipped; a wrong guess costs
@@ -135,7 +146,7 @@ class QpSolver {
                    const Eigen::MatrixBase<DerivedLA>& lA,
                    const Eigen::MatrixBase<DerivedUA>& uA);
   QpStatus fail(QpStatus status);
-  QpStatus run();
+  QpStatus run(bool directions_given);
   QpStatus finish(QpStatus status);
 
   bool isEquality(int c) const;

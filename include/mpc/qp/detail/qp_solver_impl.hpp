@@ -14,7 +14,7 @@ QpSolver<Scalar, NumVars, MaxRows>::QpSolver() : QpSolver(NumVars, MaxRows) {
 
 template <typename Scalar, int NumVars, int MaxRows>
 QpSolver<Scalar, NumVars, MaxRows>::QpSolver(int num_vars, int max_rows)
-    : n_(num_vars), max_m_(max_rows) {
+    : n_(num_vars), max_m_(max_rows), llt_(num_vars) {
   eigen_assert(num_vars > 0 && max_rows >= 0 && "QpSolver: sizes must be positive");
   eigen_assert((NumVars == Eigen::Dynamic || NumVars == num_vars) &&
                "QpSolver: num_vars disagrees with the template");
@@ -24,7 +24,6 @@ QpSolver<Scalar, NumVars, MaxRows>::QpSolver(int num_vars, int max_rows)
   const int m = max_m_;
   detail::allocate(hessian_, n, n);
   detail::allocate(hinv_, n, n);
-  llt_ = Eigen::LLT<HessianMatrix>(n);
   for (auto* v : {&f_, &lb_, &ub_, &x_unc_, &x_, &bound_mult_}) detail::allocate(*v, n, 1);
   detail::allocate(at_, n, m);
   detail::allocate(hinv_at_, n, m);
@@ -69,8 +68,12 @@ QpStatus QpSolver<Scalar, NumVars, MaxRows>::setHessian(
   }
   // 1-norm condition number ‖H‖₁‖H⁻¹‖₁: beyond the limit, a Cholesky that
   // "succeeded" on a singular matrix would give answers with no valid digits.
-  const Scalar norm_h = hessian_.cwiseAbs().colwise().sum().maxCoeff();
-  const Scalar norm_hinv = hinv_.cwiseAbs().colwise().sum().maxCoeff();
+  Scalar norm_h = Scalar(0);
+  Scalar norm_hinv = Scalar(0);
+  for (int j = 0; j < n_; ++j) {
+    norm_h = std::max(norm_h, hessian_.col(j).template lpNorm<1>());
+    norm_hinv = std::max(norm_hinv, hinv_.col(j).template lpNorm<1>());
+  }
   if (!(norm_h * norm_hinv <= settings.max_condition) || !hinv_.allFinite()) {
     return QpStatus::NotPositiveDefinite;
   }
@@ -105,15 +108,27 @@ QpStatus QpSolver<Scalar, NumVars, MaxRows>::solve(const Eigen::MatrixBase<Deriv
                                                     const Eigen::MatrixBase<DerivedA>& A,
                                                     const Eigen::MatrixBase<DerivedLA>& lA,
                                                     const Eigen::MatrixBase<DerivedUA>& uA) {
-  info_ = QpInfo<Scalar>{};
-  info_.warm_started = warm_pending_;
-  iteration_limit_ = settings.max_iterations > 0 ? settings.max_iterations
-                                                 : std::max(100, 5 * (n_ + max_m_));
-  if (!hessian_ready_ || !loadProblem(f, lb, ub, A, lA, uA)) {
-    warm_pending_ = false;
-    return fail(QpStatus::InvalidInput);
+  if (!loadProblem(f, lb, ub, A, lA, uA)) return fail(QpStatus::InvalidInput);
+  return finish(run(false));
+}
+
+template <typename Scalar, int NumVars, int MaxRows>
+template <typename DerivedF, typename DerivedL, typename DerivedU, typename DerivedA,
+          typename DerivedLA, typename DerivedUA, typename DerivedD>
+QpStatus QpSolver<Scalar, NumVars, MaxRows>::solve(
+    const Eigen::MatrixBase<DerivedF>& f, const Eigen::MatrixBase<DerivedL>& lb,
+    const Eigen::MatrixBase<DerivedU>& ub, const Eigen::MatrixBase<DerivedA>& A,
+    const Eigen::MatrixBase<DerivedLA>& lA, const Eigen::MatrixBase<DerivedUA>& uA,
+    const Eigen::MatrixBase<DerivedD>& row_directions) {
+  if (!loadProblem(f, lb, ub, A, lA, uA)) return fail(QpStatus::InvalidInput);
+  if (m_ > 0) {
+    if (row_directions.rows() != n_ || row_directions.cols() != m_) {
+      return fail(QpStatus::InvalidInput);
+    }
+    hinv_at_.leftCols(m_) = row_directions;
+    if (!hinv_at_.leftCols(m_).allFinite()) return fail(QpStatus::InvalidInput);
   }
-  return finish(run());
+  return finish(run(true));
 }
 
 template <typename Scalar, int NumVars, int MaxRows>
@@ -125,7 +140,12 @@ bool QpSolver<Scalar, NumVars, MaxRows>::loadProblem(const Eigen::MatrixBase<Der
                                                       const Eigen::MatrixBase<DerivedA>& A,
                                                       const Eigen::MatrixBase<DerivedLA>& lA,
                                                       const Eigen::MatrixBase<DerivedUA>& uA) {
+  info_ = QpInfo<Scalar>{};
+  info_.warm_started = warm_pending_;
+  iteration_limit_ = settings.max_iterations > 0 ? settings.max_iterations
+                                                 : std::max(100, 5 * (n_ + max_m_));
   const Eigen::Index m = A.rows();
+  if (!hessian_ready_) return false;
   if (f.size() != n_ || lb.size() != n_ || ub.size() != n_ || m > max_m_ ||
       (m > 0 && A.cols() != n_) || lA.size() != m || uA.size() != m) {
     m_ = 0;
@@ -154,6 +174,7 @@ bool QpSolver<Scalar, NumVars, MaxRows>::loadProblem(const Eigen::MatrixBase<Der
 
 template <typename Scalar, int NumVars, int MaxRows>
 QpStatus QpSolver<Scalar, NumVars, MaxRows>::fail(QpStatus status) {
+  warm_pending_ = false;
   x_.setZero();
   bound_mult_.setZero();
   row_mult_.setZero();
@@ -315,12 +336,12 @@ bool QpSolver<Scalar, NumVars, MaxRows>::refactor() {
 }
 
 template <typename Scalar, int NumVars, int MaxRows>
-QpStatus QpSolver<Scalar, NumVars, MaxRows>::run() {
+QpStatus QpSolver<Scalar, NumVars, MaxRows>::run(bool directions_given) {
   x_unc_.noalias() = hinv_ * f_;
   x_unc_ = -x_unc_;
   ldl_.clear();
   active_.setZero();
-  have_direction_.head(m_).setZero();
+  have_direction_.head(m_).setConstant(directions_given ? 1 : 0);
 
   if (warm_pending_) {
     warm_pending_ = false;
