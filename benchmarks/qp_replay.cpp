@@ -71,7 +71,8 @@ bool replay(const std::string& path, const Options& opt) {
   }
   mpc::QpSolver<double> solver(std::max(n, 1), max_m);
   using ActiveSet = mpc::QpSolver<double>::ActiveSet;
-  ActiveSet previous = ActiveSet::Zero(n + max_m);
+  ActiveSet previous = solver.activeSet();  // sized as the solver expects
+  previous.setZero();
   ActiveSet warm = previous;
   Eigen::MatrixXd factored_h;
   std::vector<double> times_us;
@@ -102,7 +103,7 @@ bool replay(const std::string& path, const Options& opt) {
       warm.setZero();
       for (int i = 0; i + opt.shift < n; ++i) warm(i) = previous(i + opt.shift);
       for (int i = std::max(0, n - opt.shift); i < n; ++i) warm(i) = previous(i);
-      warm.tail(max_m) = previous.tail(max_m);
+      warm.tail(warm.size() - n) = previous.tail(previous.size() - n);
     }
     std::vector<double> runs;
     mpc::QpStatus status = mpc::QpStatus::NotRun;

@@ -18,8 +18,14 @@ file(GLOB MPC_SIM_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cpp")
 # to keep the check alive in release builds too.
 function(mpc_add_sim_library name)
   cmake_parse_arguments(PARSE_ARGV 1 arg "NO_MALLOC" "" "")
-  if(MPC_SIM_SOURCES)
-    add_library(${name} STATIC ${MPC_SIM_SOURCES})
+  set(sources ${MPC_SIM_SOURCES})
+  if(arg_NO_MALLOC)
+    # The allocation tests need only the .qpseq reader; compiling the whole
+    # harness (three planners) a second time would double its build time.
+    list(FILTER sources INCLUDE REGEX "/qpseq\\.cpp$")
+  endif()
+  if(sources)
+    add_library(${name} STATIC ${sources})
     mpc_set_warnings(${name})
     set(scope PUBLIC)
   else()

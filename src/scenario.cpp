@@ -1,4 +1,5 @@
 #include "scenario.hpp"
+#include "scenario_run.hpp"
 
 #include <mpc/attitude_thrust_map.hpp>
 #include <mpc/model.hpp>
@@ -73,16 +74,6 @@ std::optional<Scenario> makeScenario(const std::string& name) {
   return s;
 }
 
-namespace {
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const std::size_t k = v.size() / 2;
-  return v.size() % 2 ? v[k] : 0.5 * (v[k - 1] + v[k]);
-}
-
-// Distance from o to the segment [a, b].
 double segmentDistance(const Vector3& a, const Vector3& b, const Vector3& o) {
   const Vector3 ab = b - a;
   const double len2 = ab.squaredNorm();
@@ -90,108 +81,13 @@ double segmentDistance(const Vector3& a, const Vector3& b, const Vector3& o) {
   return (a + t * ab - o).norm();
 }
 
-template <int N>
-RunResult runWithHorizon(const Scenario& scenario, const RunOptions& options,
-                         SmoothingMode smoothing) {
-  RunResult run;
-  run.label = scenario.name;
-  run.smoothing = smoothing;
-  PlannerConfig<double> config;
-  config.sampling_time = scenario.sampling_time;
-  config.row_policy = options.policy;
-  config.smoothing = smoothing;
-  config.measure_time = true;
-  if (options.activation_margin) config.activation_margin = *options.activation_margin;
-  // The planner is large for big N: keep it off the stack.
-  auto planner = std::make_unique<Planner<N>>(config);
-  if (planner->status() != PlannerStatus::Success) {
-    run.error = std::string("planner config: ") + toString(planner->configIssue());
-    return run;
-  }
-  if (planner->setObstacles(scenario.obstacles) != PlannerStatus::Success) {
-    run.error = "obstacles refused";
-    return run;
-  }
+namespace {
 
-  const double h = scenario.sampling_time;
-  const Lemniscate<double> lemniscate;
-  std::mt19937 rng(options.seed);
-  std::normal_distribution<double> gauss(0.0, 1.0);
-
-  RigidBodyPlantSettings rigid = options.rigid_body;
-  rigid.control_period = h;
-  RigidBodyPlant rigid_plant(rigid);
-  AttitudeThrustMapSettings<double> map_settings;
-  map_settings.mass = rigid.mass;
-  map_settings.gravity = rigid.gravity;
-  map_settings.max_thrust = 4.0 * rigid.mass * rigid.gravity;
-  const AttitudeThrustMap<double> map(map_settings);
-  Vector6 x = scenario.start;
-  if (options.plant == PlantKind::RigidBody) {
-    rigid_plant.reset(x.head<3>(), x.tail<3>());
-    if (rigid_plant.status() != PlantStatus::Success) {
-      run.error = "rigid-body plant settings refused";
-      return run;
-    }
-  }
-
-  Eigen::Matrix<double, 3, N> reference;
-  for (int k = 0; k < scenario.steps; ++k) {
-    const double t = k * h;
-    StepRecord rec;
-    rec.step = k;
-    rec.time = t;
-    rec.true_state = x;
-    rec.measured = x;
-    for (int i = 0; i < 3; ++i) {
-      if (scenario.position_noise > 0) rec.measured(i) += scenario.position_noise * gauss(rng);
-      if (scenario.velocity_noise > 0)
-        rec.measured(3 + i) += scenario.velocity_noise * gauss(rng);
-    }
-    sampleHorizon(lemniscate, t, h, reference);
-    rec.reference = reference.col(0);
-    rec.status = planner->step(rec.measured, reference);
-    const auto& result = planner->result();
-    rec.command = result.command;
-    rec.fed = result.smoothing.fed_state;
-    rec.aps_error = result.smoothing.error;
-    rec.aps_reset = result.smoothing.reset;
-    rec.fed_measured = result.smoothing.fed_measured;
-    rec.obstacle_rows = result.num_rows;
-    rec.qp_iterations = result.qp.iterations;
-    rec.qp_solves = result.qp_solves;
-    rec.solve_us = result.solve_time_us;
-    rec.fallback = result.fallback;
-    rec.obstacle_distance = std::numeric_limits<double>::infinity();
-    for (const auto& o : scenario.obstacles) {
-      rec.obstacle_distance = std::min(rec.obstacle_distance, (x.head<3>() - o.centre).norm());
-    }
-    for (const auto& d : scenario.disturbances) {
-      if (d.step == k) rec.disturbance += d.acceleration;
-    }
-    // Plant: the model itself, or the rigid body behind the exact map.
-    if (options.plant == PlantKind::Linear) {
-      x = stepModel<double>(x, rec.command + rec.disturbance, h);
-    } else {
-      AttitudeCommand<double> cmd;
-      map.exact(rec.command, cmd);
-      rigid_plant.step(cmd, rec.disturbance);
-      x = rigid_plant.state();
-    }
-    rec.error = (x.head<3>() - rec.reference).norm();
-    run.steps.push_back(rec);
-  }
-  run.metrics = computeMetrics(scenario, run.steps);
-  // The final state's distance counts too: append it to the per-sample minimum.
-  for (std::size_t o = 0; o < scenario.obstacles.size(); ++o) {
-    run.metrics.min_obstacle_distance[o] = std::min(
-        run.metrics.min_obstacle_distance[o], (x.head<3>() - scenario.obstacles[o].centre).norm());
-    const Vector3 last = run.steps.empty() ? x.head<3>() : run.steps.back().true_state.head<3>();
-    run.metrics.min_obstacle_distance_between_samples[o] =
-        std::min(run.metrics.min_obstacle_distance_between_samples[o],
-                 segmentDistance(last, x.head<3>(), scenario.obstacles[o].centre));
-  }
-  return run;
+double median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const std::size_t k = v.size() / 2;
+  return v.size() % 2 ? v[k] : 0.5 * (v[k - 1] + v[k]);
 }
 
 RunResult dispatch(const Scenario& scenario, const RunOptions& options, SmoothingMode mode) {

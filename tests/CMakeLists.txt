@@ -33,6 +33,10 @@ function(mpc_add_test_executable name sim_target prefix)
   target_include_directories(${name} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
   target_compile_definitions(${name} PRIVATE MPC_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
   mpc_set_warnings(${name})
+  # Release tests run at -O1: -O3 -march=native costs several times the
+  # compile time of every planner instantiation, and the tests gain nothing
+  # from it (the benchmarks and the example keep -O3).
+  target_compile_options(${name} PRIVATE $<$<CONFIG:Release>:-O1>)
   catch_discover_tests(
     ${name}
     TEST_PREFIX "${prefix}"
@@ -42,6 +46,12 @@ endfunction()
 
 if(MPC_TEST_SOURCES)
   mpc_add_test_executable(mpc_tests mpc::sim "" ${MPC_TEST_SOURCES})
+  # test_example_cli.cpp reads the lemniscate example's JSON (the example's
+  # path comes from examples/CMakeLists.txt).
+  find_package(nlohmann_json 3 CONFIG QUIET)
+  if(nlohmann_json_FOUND)
+    target_link_libraries(mpc_tests PRIVATE nlohmann_json::nlohmann_json)
+  endif()
 endif()
 
 if(MPC_ALLOC_TEST_SOURCES)

@@ -2,6 +2,7 @@
 // J = (Ŷ−Y_d)ᵀQ(Ŷ−Y_d) + ÛᵀRÛ + ΔÛᵀSΔÛ = ½ÛᵀHÛ + fᵀÛ + const.
 #pragma once
 
+#include <mpc/detail/dense.hpp>
 #include <mpc/detail/storage.hpp>
 #include <mpc/prediction.hpp>
 
@@ -40,19 +41,35 @@ void buildCost(const PredictionMatrices<Scalar, N>& prediction,
                const Eigen::MatrixBase<DerivedS>& s, QuadraticCost<Scalar, N>& out) {
   constexpr int n = input_size * N;
   out.allocate();
+  using Dense = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
   const auto& phi = prediction.position_from_input;
   // D: identity on the diagonal blocks, −I below them.
-  Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> d =
-      Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>::Identity(n, n);
+  Dense d = Dense::Identity(n, n);
   for (int i = input_size; i < n; ++i) d(i, i - input_size) = Scalar(-1);
-  const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> phi_t_q = phi.transpose() * q;
-  out.hessian = Scalar(2) * (phi_t_q * phi + r + d.transpose() * s * d);
+  const Dense phi_t = phi.transpose();
+  const Dense d_t = d.transpose();
+  Dense phi_t_q(n, n), tracking(n, n), s_d(n, n), smoothing(n, n);
+  detail::multiply(phi_t, q, phi_t_q);
+  detail::multiply(phi_t_q, phi, tracking);
+  detail::multiply(s, d, s_d);
+  detail::multiply(d_t, s_d, smoothing);
+  out.hessian = Scalar(2) * (tracking + r + smoothing);
   // Exact symmetry: the solver checks it, and rounding in the products breaks it.
-  out.hessian = (Scalar(0.5) * (out.hessian + out.hessian.transpose())).eval();
-  out.gradient_from_state = Scalar(2) * phi_t_q * prediction.position_from_state;
+  for (int j = 0; j < n; ++j) {
+    for (int i = j + 1; i < n; ++i) {
+      const Scalar mean = Scalar(0.5) * (out.hessian(i, j) + out.hessian(j, i));
+      out.hessian(i, j) = mean;
+      out.hessian(j, i) = mean;
+    }
+  }
+  detail::multiply(Scalar(2) * phi_t_q, prediction.position_from_state, out.gradient_from_state);
   out.gradient_from_reference = Scalar(-2) * phi_t_q;
-  // −2DᵀS d₀ with d₀ = E u_prev, E = [I; 0; …]: the first three columns of −2DᵀS.
-  out.gradient_from_previous_input = (Scalar(-2) * d.transpose() * s).leftCols(input_size);
+  // −2DᵀS d₀ with d₀ = E u_prev, E = [I; 0; …]: the first three columns of −2DᵀS,
+  // i.e. −2 (S D)ᵀ's first columns since S is symmetric.
+  const Dense s_t = s.transpose();
+  Dense d_t_s(n, n);
+  detail::multiply(d_t, s_t, d_t_s);
+  out.gradient_from_previous_input = Scalar(-2) * d_t_s.leftCols(input_size);
 }
 
 }  // namespace mpc

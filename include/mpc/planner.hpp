@@ -11,8 +11,6 @@
 #include <mpc/prediction.hpp>
 #include <mpc/qp/qp_solver.hpp>
 
-#include <Eigen/Eigenvalues>
-
 #include <array>
 #include <chrono>
 #include <cmath>
@@ -166,6 +164,23 @@ struct StepResult {
   Scalar solve_time_us = Scalar(0);     ///< whole step, when config.measure_time
 };
 
+/// The hard QP of a planner step, for logging and replay (the `.qpseq` files
+/// are such logs): minimise ½ÛᵀHÛ + fᵀÛ s.t. lower ≤ Û ≤ upper and
+/// row_lower ≤ rows·Û ≤ row_upper. Views into the planner: valid until the
+/// next step().
+template <typename Scalar>
+struct QpView {
+  using MatrixRef = Eigen::Ref<const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>>;
+  using VectorRef = Eigen::Ref<const Eigen::Matrix<Scalar, Eigen::Dynamic, 1>>;
+  MatrixRef hessian;    ///< H, 3N×3N
+  VectorRef gradient;   ///< f, 3N
+  VectorRef lower;      ///< 3N
+  VectorRef upper;      ///< 3N
+  MatrixRef rows;       ///< m×3N obstacle rows
+  VectorRef row_lower;  ///< m
+  VectorRef row_upper;  ///< m (+inf)
+};
+
 /// Model predictive planner for a point-mass quadcopter (paper §3).
 ///
 /// Each step() takes the measured state x̄[k] = (p, v) (world frame, z up,
@@ -234,6 +249,12 @@ class Planner {
   const ObstacleType& obstacle(int i) const { return obstacles_[static_cast<std::size_t>(i)]; }
   const PredictionMatrices<Scalar, N>& prediction() const { return prediction_; }
   const QuadraticCost<Scalar, N>& cost() const { return cost_; }
+  /// The hard QP of the last step (before any soft fallback).
+  QpView<Scalar> lastQp() const {
+    const int m = result_.num_rows;
+    return QpView<Scalar>{cost_.hessian,         gradient_,           lower_, upper_,
+                          rows_.topRows(m),      row_lower_.head(m), row_upper_.head(m)};
+  }
   /// The input the Δu term compares against (the last command; zero at first).
   const InputVector& previousInput() const { return previous_input_; }
 

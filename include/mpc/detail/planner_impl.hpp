@@ -107,7 +107,8 @@ ConfigIssue Planner<N, Scalar, MaxObstacles>::factor() {
   soft_hessian.topLeftCorner(num_inputs, num_inputs) = cost_.hessian;
   soft_hessian(num_inputs, num_inputs) = config_.slack_weight;
   if (soft_.setHessian(soft_hessian) != QpStatus::Optimal) return ConfigIssue::Hessian;
-  hinv_phi_t_.noalias() = hard_.hessianInverse() * prediction_.position_from_input.transpose();
+  detail::multiply(hard_.hessianInverse(), prediction_.position_from_input.transpose(),
+                   hinv_phi_t_);
   return ConfigIssue::None;
 }
 
@@ -132,15 +133,17 @@ PlannerStatus Planner<N, Scalar, MaxObstacles>::setWeightMatrices(
     return PlannerStatus::InvalidConfig;
   }
   using Dense = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
-  // Semidefiniteness by the smallest eigenvalue, relative to the largest.
+  // Definiteness by Cholesky: M > 0 if M factors; M ≥ 0 if M + δI factors
+  // for a δ of rounding size relative to M's scale.
   const auto check = [](const auto& m, bool strictly) {
     if (m.rows() != num_inputs || m.cols() != num_inputs || !m.allFinite()) return false;
-    const Dense dense = m;
+    Dense dense = m;
     const Scalar scale = std::max(Scalar(1), dense.cwiseAbs().maxCoeff());
     if ((dense - dense.transpose()).cwiseAbs().maxCoeff() > Scalar(1e-9) * scale) return false;
-    const Scalar smallest = Eigen::SelfAdjointEigenSolver<Dense>(dense).eigenvalues()(0);
-    const Scalar slack = Scalar(1e3) * std::numeric_limits<Scalar>::epsilon() * scale;
-    return strictly ? smallest > slack : smallest >= -slack;
+    if (!strictly) {
+      dense.diagonal().array() += Scalar(1e3) * std::numeric_limits<Scalar>::epsilon() * scale;
+    }
+    return detail::choleskyInPlace(dense);
   };
   const ConfigIssue issue = !check(q, false)  ? ConfigIssue::TrackingWeight
                             : !check(r, true) ? ConfigIssue::InputWeight

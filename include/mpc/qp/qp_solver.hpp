@@ -7,7 +7,8 @@
 #include <mpc/qp/detail/gram_ldl.hpp>
 #include <mpc/qp/qp_types.hpp>
 
-#include <Eigen/Cholesky>
+#include <mpc/detail/dense.hpp>
+
 #include <Eigen/Core>
 
 #include <cmath>
@@ -63,11 +64,11 @@ class QpSolver {
   /// Capacity of the constraint numbering: n bounds then MaxRows rows.
   static constexpr int max_constraints =
       (NumVars == Eigen::Dynamic || MaxRows == Eigen::Dynamic) ? Eigen::Dynamic
-                                                               : NumVars + MaxRows;
+                                                               : NumVars + (MaxRows == 0 ? 1 : MaxRows);
 
   using Vector = detail::Vector<Scalar, NumVars>;                     ///< n
   using HessianMatrix = detail::Matrix<Scalar, NumVars, NumVars>;     ///< n×n
-  using RowVector = detail::Vector<Scalar, MaxRows>;                  ///< m
+  using RowVector = detail::Vector<Scalar, (MaxRows == 0 ? 1 : MaxRows)>;  ///< m (≥ 1 stored)
   /// Side of each constraint (a QpSide value), bounds first then rows.
   using ActiveSet = detail::Vector<signed char, max_constraints>;
 
@@ -124,7 +125,9 @@ class QpSolver {
   const Vector& solution() const { return x_; }                   ///< x of the last solve
   const Vector& boundMultipliers() const { return bound_mult_; }  ///< y_bounds (n)
   const RowVector& rowMultipliers() const { return row_mult_; }   ///< y_rows (first m)
-  const ActiveSet& activeSet() const { return active_; }          ///< sides, n + capacity
+  /// Side of every constraint, n bounds then the row capacity (at least one
+  /// slot); rows beyond the last solve's m are Inactive.
+  const ActiveSet& activeSet() const { return active_; }
   QpSide side(int constraint) const { return static_cast<QpSide>(active_(constraint)); }
   const QpInfo<Scalar>& info() const { return info_; }
   const HessianMatrix& hessianInverse() const { return hinv_; }   ///< H⁻¹ (after setHessian)
@@ -137,7 +140,8 @@ class QpSolver {
   using WorkVector = detail::Vector<Scalar, NumVars>;  // working-set sized (q ≤ n)
   using IndexVector = detail::Vector<int, NumVars>;
   using SignVector = detail::Vector<signed char, NumVars>;
-  using RowFlags = detail::Vector<signed char, MaxRows>;
+  static constexpr int row_storage = MaxRows == 0 ? 1 : MaxRows;  // Eigen dislikes n×0
+  using RowFlags = detail::Vector<signed char, row_storage>;
 
   template <typename DerivedF, typename DerivedL, typename DerivedU, typename DerivedA,
             typename DerivedLA, typename DerivedUA>
@@ -172,14 +176,15 @@ class QpSolver {
   // Cache: depends on H only.
   HessianMatrix hessian_;  ///< n×n, H as given (lower triangle used)
   HessianMatrix hinv_;     ///< n×n, H⁻¹; bound–bound Gram entries are its entries
-  Eigen::LLT<HessianMatrix> llt_;
+  HessianMatrix factor_;   ///< n×n, Cholesky factor L (lower triangle), set-up scratch
+  HessianMatrix work_;     ///< n×n, L⁻¹, set-up scratch
 
   // Problem data of the current solve.
   Vector f_, lb_, ub_;                           ///< n each
-  detail::Matrix<Scalar, NumVars, MaxRows> at_;  ///< n×m, Aᵀ (columns are rows of A)
+  detail::Matrix<Scalar, NumVars, row_storage> at_;  ///< n×m, Aᵀ (columns are rows of A)
   RowVector la_, ua_;                            ///< m each
   RowVector row_norm_;                           ///< m, ‖a_k‖
-  detail::Matrix<Scalar, NumVars, MaxRows> hinv_at_;  ///< n×m, column k = H⁻¹a_k when known
+  detail::Matrix<Scalar, NumVars, row_storage> hinv_at_;  ///< n×m, column k = H⁻¹a_k when known
   RowFlags have_direction_;                      ///< m, column k of hinv_at_ is valid
 
   // Workspace.

@@ -14,16 +14,18 @@ QpSolver<Scalar, NumVars, MaxRows>::QpSolver() : QpSolver(NumVars, MaxRows) {
 
 template <typename Scalar, int NumVars, int MaxRows>
 QpSolver<Scalar, NumVars, MaxRows>::QpSolver(int num_vars, int max_rows)
-    : n_(num_vars), max_m_(max_rows), llt_(num_vars) {
+    : n_(num_vars), max_m_(max_rows) {
   eigen_assert(num_vars > 0 && max_rows >= 0 && "QpSolver: sizes must be positive");
   eigen_assert((NumVars == Eigen::Dynamic || NumVars == num_vars) &&
                "QpSolver: num_vars disagrees with the template");
   eigen_assert((MaxRows == Eigen::Dynamic || MaxRows == max_rows) &&
                "QpSolver: max_rows disagrees with the template");
   const int n = n_;
-  const int m = max_m_;
+  const int m = std::max(max_m_, 1);  // storage for at least one row keeps Eigen's vector shapes
   detail::allocate(hessian_, n, n);
   detail::allocate(hinv_, n, n);
+  detail::allocate(factor_, n, n);
+  detail::allocate(work_, n, n);
   for (auto* v : {&f_, &lb_, &ub_, &x_unc_, &x_, &bound_mult_}) detail::allocate(*v, n, 1);
   detail::allocate(at_, n, m);
   detail::allocate(hinv_at_, n, m);
@@ -54,18 +56,9 @@ QpStatus QpSolver<Scalar, NumVars, MaxRows>::setHessian(
     return QpStatus::InvalidInput;
   }
   if (!(scale > Scalar(0))) return QpStatus::NotPositiveDefinite;
-  llt_.compute(hessian_);
-  if (llt_.info() != Eigen::Success) return QpStatus::NotPositiveDefinite;
-  hinv_.setIdentity();
-  llt_.solveInPlace(hinv_);
-  // Symmetrise so that Gram entries do not depend on argument order.
-  for (int j = 0; j < n_; ++j) {
-    for (int i = j + 1; i < n_; ++i) {
-      const Scalar mean = Scalar(0.5) * (hinv_(i, j) + hinv_(j, i));
-      hinv_(i, j) = mean;
-      hinv_(j, i) = mean;
-    }
-  }
+  factor_ = hessian_;
+  if (!detail::choleskyInPlace(factor_)) return QpStatus::NotPositiveDefinite;
+  detail::choleskyInverse(factor_, hinv_, work_);
   // 1-norm condition number ‖H‖₁‖H⁻¹‖₁: beyond the limit, a Cholesky that
   // "succeeded" on a singular matrix would give answers with no valid digits.
   Scalar norm_h = Scalar(0);
@@ -347,7 +340,8 @@ QpStatus QpSolver<Scalar, NumVars, MaxRows>::run(bool directions_given) {
     warm_pending_ = false;
     for (int c = 0; c < n_ + m_; ++c) {
       const int sign = warm_(c) > 0 ? 1 : (warm_(c) < 0 ? -1 : 0);
-      if (sign != 0) tryAdd(c, sign, Scalar(0));
+      // A side at ±infinity cannot be held: that part of the guess is void.
+      if (sign != 0 && std::isfinite(activeValue(c, sign))) tryAdd(c, sign, Scalar(0));
     }
   }
 
@@ -438,6 +432,7 @@ QpStatus QpSolver<Scalar, NumVars, MaxRows>::finish(QpStatus status) {
     const int c = ws_constraint_(i);
     const Scalar y = lambda_star_(i) * Scalar(ws_sign_(i));
     if (status == QpStatus::Optimal && c < n_) x_(c) = activeValue(c, ws_sign_(i));
+    if (isEquality(c)) active_(c) = static_cast<signed char>(QpSide::Upper);  // as documented
     if (c < n_) {
       bound_mult_(c) = y;
     } else {
