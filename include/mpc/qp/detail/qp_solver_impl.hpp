@@ -345,6 +345,7 @@ QpStatus QpSolver<Scalar, NumVars, MaxRows>::run(bool directions_given) {
     }
   }
 
+  bool refreshed = false;  // the factor was rebuilt once against rounding
   for (;;) {
     const int q = ldl_.size();
     // 1. Multipliers that make every working constraint active:
@@ -409,7 +410,26 @@ QpStatus QpSolver<Scalar, NumVars, MaxRows>::run(bool directions_given) {
           leaving = i;
         }
       }
-      if (leaving < 0) return QpStatus::Infeasible;
+      if (leaving < 0) {
+        // Before calling it infeasible, rule out rounding: at a degenerate
+        // vertex a constraint through it can look violated by ~1e-8 after
+        // many updates. Rebuild the factor and re-solve once; a violation
+        // that persists but stays within √ε of scale is accepted as met.
+        if (!refreshed) {
+          refreshed = true;
+          refactor();
+          break;
+        }
+        const Scalar bound = activeValue(c, sign);
+        const Scalar excess = Scalar(sign) * (normalValue(c, x_) - bound);
+        const Scalar norm = c < n_ ? Scalar(1) : row_norm_(c - n_);
+        const Scalar scale =
+            Scalar(1) + std::max(std::abs(bound), norm * x_.cwiseAbs().maxCoeff());
+        if (excess <= std::sqrt(std::numeric_limits<Scalar>::epsilon()) * scale) {
+          return QpStatus::Optimal;
+        }
+        return QpStatus::Infeasible;
+      }
       t = std::max(t, Scalar(0));
       for (int i = 0; i < qq; ++i) lambda_star_(i) -= t * direction_(i);
       removeAt(leaving);
