@@ -7,6 +7,8 @@
 
 #include <mpc/qp/qp_solver.hpp>
 
+#include <Eigen/Cholesky>
+
 #include <chrono>
 
 namespace {

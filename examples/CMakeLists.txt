@@ -20,3 +20,10 @@ if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/minimal.cpp")
   target_link_libraries(minimal PRIVATE mpc::sim)
   mpc_set_warnings(minimal)
 endif()
+
+# The CLI test (tests/test_example_cli.cpp) runs the example: give it the path
+# and build the example first. (tests/ is configured before examples/.)
+if(TARGET lemniscate AND TARGET mpc_tests)
+  target_compile_definitions(mpc_tests PRIVATE MPC_LEMNISCATE_BINARY="$<TARGET_FILE:lemniscate>")
+  add_dependencies(mpc_tests lemniscate)
+endif()

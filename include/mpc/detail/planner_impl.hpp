@@ -210,7 +210,15 @@ PlannerStatus Planner<N, Scalar, MaxObstacles>::step(
     result_.smoothing.fed_state = substitute;
     brake(substitute);
     result_.status = refused;
-    if (config_issue_ == ConfigIssue::None) finishStep(substitute);
+    if (config_issue_ == ConfigIssue::None) {
+      finishStep(substitute);
+    } else {
+      // No model to roll out with: publish the braking command alone.
+      result_.command = inputs_.template head<3>();
+      for (int i = 0; i < N; ++i) result_.planned_inputs.col(i) = result_.command;
+      result_.predicted_states.setZero();
+      for (int i = 0; i < N; ++i) result_.predicted_states.col(i) = substitute;
+    }
     return refused;
   }
 

@@ -172,6 +172,9 @@ QpStatus QpSolver<Scalar, NumVars, MaxRows>::fail(QpStatus status) {
   bound_mult_.setZero();
   row_mult_.setZero();
   active_.setZero();
+  info_.objective = Scalar(0);
+  info_.primal_residual = Scalar(0);
+  info_.dual_residual = Scalar(0);
   info_.status = status;
   return status;
 }
@@ -481,6 +484,12 @@ QpStatus QpSolver<Scalar, NumVars, MaxRows>::finish(QpStatus status) {
   } else {
     // With Hx = −f − y_b − Aᵀy_r: ½xᵀHx + fᵀx = ½fᵀx − ½ Σ y_c a_cᵀx.
     info_.objective = Scalar(0.5) * (f_.dot(x_) - held);
+  }
+  // Overflow (data near the floating-point range) leaves no trustworthy
+  // answer: report it as bad input rather than let inf or NaN out.
+  if (!std::isfinite(info_.objective) || !std::isfinite(info_.primal_residual) ||
+      !std::isfinite(info_.dual_residual)) {
+    return fail(QpStatus::InvalidInput);
   }
   info_.status = status;
   return status;

@@ -1,0 +1,603 @@
+// <mpc/planner.hpp>: statuses and commands on bad input (NaN/Inf state,
+// reference, obstacles, wrong sizes, invalid configs), full weight matrices,
+// the infeasibility fallbacks (soft rows, previous plan, braking) and the
+// horizon extremes N = 1 and N = 100. Every refused or degraded step must
+// still return a finite command within the input bounds.
+
+// GCC 12 under -march=native on AVX-512 reports a false -Warray-bounds
+// (a 512-bit load "partly outside" a 6-vector) inside Planner<100>::rollOut,
+// the same family of GCC bug 105593 that cmake/warnings.cmake works around
+// for -Wuninitialized. Only Planner<100> triggers it; silence it for this TU.
+#if defined(__GNUC__) && !defined(__clang__) && __GNUC__ < 13
+#pragma GCC diagnostic ignored "-Warray-bounds"
+#endif
+
+#include <mpc/obstacles.hpp>
+#include <mpc/planner.hpp>
+#include <mpc/trajectory.hpp>
+
+#include <catch2/catch.hpp>
+
+#include "planner_test_utils.hpp"
+
+#include <array>
+#include <functional>
+#include <limits>
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+using plantest::MatrixX;
+using plantest::Vector3;
+using plantest::Vector6;
+using plantest::VectorX;
+
+namespace {
+
+constexpr int kN = 20;
+using Planner20 = mpc::Planner<kN>;
+using Config = mpc::PlannerConfig<double>;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+mpc::Obstacle<double> paperObstacle() {
+  mpc::Obstacle<double> o;
+  o.centre = Vector3(0, 0, 0.75);
+  o.radius = 0.25;
+  return o;
+}
+
+Eigen::Matrix<double, 3, kN> lemniscateReference(int step, double h = 0.2) {
+  Eigen::Matrix<double, 3, kN> ref;
+  mpc::sampleHorizon(mpc::Lemniscate<double>{}, step * h, h, ref);
+  return ref;
+}
+
+Vector6 start() { return (Vector6() << 0, 0, 0.2, 0.3, -0.2, 0.1).finished(); }
+
+// The checks every step must pass, whatever its status.
+template <typename PlannerType>
+void checkCommandSane(const PlannerType& planner, const Config& config) {
+  const auto& res = planner.result();
+  INFO("status " << mpc::toString(res.status) << ", fallback " << mpc::toString(res.fallback));
+  CHECK(res.command.allFinite());
+  CHECK(plantest::withinBounds<double>(res.command, config.input_lower, config.input_upper));
+}
+
+// Braking, as documented: u = clamp(−v / braking_time) per axis.
+Vector3 brakingCommand(const Vector6& state, const Config& c) {
+  Vector3 u;
+  for (int a = 0; a < 3; ++a) {
+    const double lo = std::min(c.input_lower(a), c.input_upper(a));
+    const double hi = std::max(c.input_lower(a), c.input_upper(a));
+    u(a) = std::min(std::max(-state(3 + a) / c.braking_time, lo), hi);
+  }
+  return u;
+}
+
+}  // namespace
+
+TEST_CASE("planner: default config is the paper's and valid", "[planner]") {
+  auto planner = std::make_unique<Planner20>();
+  CHECK(planner->status() == mpc::PlannerStatus::Success);
+  CHECK(planner->configIssue() == mpc::ConfigIssue::None);
+  CHECK(planner->result().status == mpc::PlannerStatus::NotRun);
+  const Config& c = planner->config();
+  CHECK(c.sampling_time == 0.2);
+  CHECK(c.tracking_weight == Vector3::Constant(1.0));
+  CHECK(c.input_weight == Vector3::Constant(0.04));
+  CHECK(c.input_change_weight == Vector3::Constant(0.005));
+  CHECK(c.input_lower == Vector3::Constant(-1.0));
+  CHECK(c.input_upper == Vector3::Constant(1.0));
+  CHECK(c.aps_threshold == 0.3);
+  CHECK(c.row_policy == mpc::ObstacleRowPolicy::EveryCollision);
+}
+
+TEST_CASE("planner: NaN/Inf in the measured state", "[planner][bad-input]") {
+  auto planner = std::make_unique<Planner20>();
+  const Config config = planner->config();
+  const auto ref = lemniscateReference(0);
+  const int component = GENERATE(0, 2, 3, 5);
+  const double bad = GENERATE(as<double>{}, kNaN, kInf, -kInf);
+  CAPTURE(component, bad);
+  Vector6 x = start();
+
+  SECTION("before any plan: braking from a zero substitute") {
+    x(component) = bad;
+    CHECK(planner->step(x, ref) == mpc::PlannerStatus::InvalidState);
+    CHECK(planner->result().status == mpc::PlannerStatus::InvalidState);
+    CHECK(planner->result().fallback == mpc::Fallback::Braking);
+    checkCommandSane(*planner, config);
+    CHECK(planner->result().planned_inputs.allFinite());
+    CHECK(planner->result().predicted_states.allFinite());
+  }
+  SECTION("after a plan: braking from the predicted state, then recovery") {
+    REQUIRE(planner->step(x, ref) == mpc::PlannerStatus::Success);
+    const Vector6 predicted = planner->result().predicted_states.col(0);
+    x = predicted;
+    x(component) = bad;
+    CHECK(planner->step(x, lemniscateReference(1)) == mpc::PlannerStatus::InvalidState);
+    checkCommandSane(*planner, config);
+    CHECK(planner->result().fallback == mpc::Fallback::Braking);
+    CHECK((planner->result().command - brakingCommand(predicted, config)).norm() < 1e-12);
+    // A valid measurement afterwards plans normally again.
+    CHECK(planner->step(predicted, lemniscateReference(2)) == mpc::PlannerStatus::Success);
+    checkCommandSane(*planner, config);
+  }
+}
+
+TEST_CASE("planner: NaN/Inf or wrong size in the reference", "[planner][bad-input]") {
+  auto planner = std::make_unique<Planner20>();
+  const Config config = planner->config();
+  REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<double>>{paperObstacle()}) ==
+          mpc::PlannerStatus::Success);
+  const Vector6 x = start();
+
+  SECTION("NaN or Inf in one entry") {
+    const double bad = GENERATE(as<double>{}, kNaN, kInf, -kInf);
+    const int column = GENERATE(0, kN / 2, kN - 1);
+    CAPTURE(bad, column);
+    auto ref = lemniscateReference(0);
+    ref(1, column) = bad;
+    CHECK(planner->step(x, ref) == mpc::PlannerStatus::InvalidReference);
+    CHECK(planner->result().fallback == mpc::Fallback::Braking);
+    checkCommandSane(*planner, config);
+  }
+  SECTION("dynamic 3×(N−1) matrix") {
+    const Eigen::MatrixXd ref = lemniscateReference(0).leftCols(kN - 1);
+    CHECK(planner->step(x, ref) == mpc::PlannerStatus::InvalidReference);
+    checkCommandSane(*planner, config);
+  }
+  SECTION("dynamic 3×(N+1) and 6×N matrices") {
+    const Eigen::MatrixXd wide = Eigen::MatrixXd::Zero(3, kN + 1);
+    CHECK(planner->step(x, wide) == mpc::PlannerStatus::InvalidReference);
+    const Eigen::MatrixXd tall = Eigen::MatrixXd::Zero(6, kN);
+    CHECK(planner->step(x, tall) == mpc::PlannerStatus::InvalidReference);
+    checkCommandSane(*planner, config);
+  }
+  SECTION("stacked vector of 3N+1 and of 3N−1") {
+    const Eigen::VectorXd longer = Eigen::VectorXd::Zero(3 * kN + 1);
+    CHECK(planner->step(x, longer) == mpc::PlannerStatus::InvalidReference);
+    checkCommandSane(*planner, config);
+    const Eigen::VectorXd shorter = Eigen::VectorXd::Zero(3 * kN - 1);
+    CHECK(planner->step(x, shorter) == mpc::PlannerStatus::InvalidReference);
+    checkCommandSane(*planner, config);
+  }
+  SECTION("empty dynamic reference") {
+    const Eigen::MatrixXd empty;
+    CHECK(planner->step(x, empty) == mpc::PlannerStatus::InvalidReference);
+    checkCommandSane(*planner, config);
+  }
+  SECTION("valid layouts agree: fixed 3×N, dynamic 3×N, stacked 3N") {
+    auto a = std::make_unique<Planner20>();
+    auto b = std::make_unique<Planner20>();
+    auto c = std::make_unique<Planner20>();
+    for (auto* p : {a.get(), b.get(), c.get()}) {
+      REQUIRE(p->setObstacles(std::vector<mpc::Obstacle<double>>{paperObstacle()}) ==
+              mpc::PlannerStatus::Success);
+    }
+    Vector6 state = x;
+    for (int k = 0; k < 30; ++k) {
+      const auto ref = lemniscateReference(k);
+      const Eigen::MatrixXd dynamic = ref;
+      const Eigen::VectorXd stacked = plantest::stack(ref);
+      const auto sa = a->step(state, ref);
+      const auto sb = b->step(state, dynamic);
+      const auto sc = c->step(state, stacked);
+      CAPTURE(k);
+      CHECK(sa == sb);
+      CHECK(sa == sc);
+      CHECK((a->result().command - b->result().command).norm() == 0.0);
+      CHECK((a->result().command - c->result().command).norm() == 0.0);
+      state = plantest::integrate<double>(state, a->result().command, 0.2);
+    }
+  }
+}
+
+TEST_CASE("planner: setObstacles refuses bad sets and keeps the old one", "[planner][bad-input]") {
+  auto planner = std::make_unique<Planner20>();
+  const std::vector<mpc::Obstacle<double>> good{paperObstacle()};
+  REQUIRE(planner->setObstacles(good) == mpc::PlannerStatus::Success);
+  REQUIRE(planner->numObstacles() == 1);
+
+  const auto refuse = [&](std::vector<mpc::Obstacle<double>> set, const char* what) {
+    INFO(what);
+    CHECK(planner->setObstacles(set) == mpc::PlannerStatus::InvalidObstacle);
+    CHECK(planner->numObstacles() == 1);
+    CHECK(planner->obstacle(0).centre == good[0].centre);
+    CHECK(planner->obstacle(0).radius == good[0].radius);
+  };
+  auto nan_centre = paperObstacle();
+  nan_centre.centre(0) = kNaN;
+  refuse({paperObstacle(), nan_centre}, "NaN centre (second of two)");
+  auto inf_velocity = paperObstacle();
+  inf_velocity.velocity(2) = kInf;
+  refuse({inf_velocity}, "Inf velocity");
+  auto zero_radius = paperObstacle();
+  zero_radius.radius = 0.0;
+  refuse({zero_radius}, "zero radius");
+  auto nan_radius = paperObstacle();
+  nan_radius.radius = kNaN;
+  refuse({nan_radius}, "NaN radius");
+  refuse(std::vector<mpc::Obstacle<double>>(Planner20::max_obstacles + 1, paperObstacle()),
+         "more than MaxObstacles");
+
+  // The refused sets changed nothing: the planner still avoids the old obstacle.
+  CHECK(planner->step(start(), lemniscateReference(0)) != mpc::PlannerStatus::InvalidObstacle);
+
+  // Accepted: exactly MaxObstacles, a std::array, and the empty set.
+  CHECK(planner->setObstacles(std::vector<mpc::Obstacle<double>>(Planner20::max_obstacles,
+                                                                 paperObstacle())) ==
+        mpc::PlannerStatus::Success);
+  CHECK(planner->numObstacles() == Planner20::max_obstacles);
+  std::array<mpc::Obstacle<double>, 2> two{paperObstacle(), paperObstacle()};
+  two[1].centre = Vector3(1, 1, 1);
+  CHECK(planner->setObstacles(two) == mpc::PlannerStatus::Success);
+  CHECK(planner->numObstacles() == 2);
+  CHECK(planner->setObstacles(std::vector<mpc::Obstacle<double>>{}) == mpc::PlannerStatus::Success);
+  CHECK(planner->numObstacles() == 0);
+}
+
+TEST_CASE("planner: the vehicle inside an obstacle", "[planner][bad-input]") {
+  auto planner = std::make_unique<Planner20>();
+  const Config config = planner->config();
+  REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<double>>{paperObstacle()}) ==
+          mpc::PlannerStatus::Success);
+  const Vector6 x = GENERATE(
+      Vector6((Vector6() << 0, 0, 0.75, 0, 0, 0).finished()),        // at the centre, at rest
+      Vector6((Vector6() << 0.1, -0.1, 0.7, 0.5, 0.5, 0).finished()),  // inside, moving
+      Vector6((Vector6() << 0.0, 0.0, 0.55, 0, 0, 1.0).finished()));  // inside, climbing
+  CAPTURE(x.transpose());
+  for (int k = 0; k < 3; ++k) {
+    const auto status = planner->step(x, lemniscateReference(k));
+    CAPTURE(k);
+    CHECK(status == mpc::PlannerStatus::InsideObstacle);
+    CHECK(planner->result().fallback == mpc::Fallback::SoftRows);
+    checkCommandSane(*planner, config);
+    CHECK(plantest::planWithinBounds(planner->result().planned_inputs, config.input_lower,
+                                     config.input_upper));
+    CHECK(planner->result().predicted_states.allFinite());
+  }
+}
+
+TEST_CASE("planner: invalid configurations", "[planner][config]") {
+  struct Bad {
+    const char* what;
+    std::function<void(Config&)> change;
+    mpc::ConfigIssue issue;
+  };
+  const std::vector<Bad> cases{
+      {"h = 0", [](Config& c) { c.sampling_time = 0.0; }, mpc::ConfigIssue::SamplingTime},
+      {"h = NaN", [](Config& c) { c.sampling_time = kNaN; }, mpc::ConfigIssue::SamplingTime},
+      {"h < 0", [](Config& c) { c.sampling_time = -0.2; }, mpc::ConfigIssue::SamplingTime},
+      {"h = Inf", [](Config& c) { c.sampling_time = kInf; }, mpc::ConfigIssue::SamplingTime},
+      {"Q < 0", [](Config& c) { c.tracking_weight(1) = -1.0; }, mpc::ConfigIssue::TrackingWeight},
+      {"Q NaN", [](Config& c) { c.tracking_weight(0) = kNaN; }, mpc::ConfigIssue::TrackingWeight},
+      {"R = 0", [](Config& c) { c.input_weight.setZero(); }, mpc::ConfigIssue::InputWeight},
+      {"R < 0", [](Config& c) { c.input_weight(2) = -0.04; }, mpc::ConfigIssue::InputWeight},
+      {"R Inf", [](Config& c) { c.input_weight(2) = kInf; }, mpc::ConfigIssue::InputWeight},
+      {"S < 0", [](Config& c) { c.input_change_weight(0) = -0.005; },
+       mpc::ConfigIssue::InputChangeWeight},
+      {"inverted bounds", [](Config& c) { c.input_lower(0) = 1.0; c.input_upper(0) = -1.0; },
+       mpc::ConfigIssue::InputBounds},
+      {"NaN bound", [](Config& c) { c.input_upper(1) = kNaN; }, mpc::ConfigIssue::InputBounds},
+      {"infinite bound", [](Config& c) { c.input_lower(2) = -kInf; },
+       mpc::ConfigIssue::InputBounds},
+      {"APS threshold NaN", [](Config& c) { c.aps_threshold = kNaN; },
+       mpc::ConfigIssue::ApsThreshold},
+      {"APS threshold < 0", [](Config& c) { c.aps_threshold = -0.3; },
+       mpc::ConfigIssue::ApsThreshold},
+      {"margin < 0", [](Config& c) { c.activation_margin = -0.01; },
+       mpc::ConfigIssue::ActivationMargin},
+      {"slack penalty 0", [](Config& c) { c.slack_penalty = 0.0; }, mpc::ConfigIssue::Fallbacks},
+      {"slack weight < 0", [](Config& c) { c.slack_weight = -1.0; }, mpc::ConfigIssue::Fallbacks},
+      {"braking time 0", [](Config& c) { c.braking_time = 0.0; }, mpc::ConfigIssue::Fallbacks},
+      {"max_refinements < 0", [](Config& c) { c.max_refinements = -1; },
+       mpc::ConfigIssue::Fallbacks},
+      // Q = S = 0 leaves H = 2R = diag(2e-13, 2, 2): condition 1e13, above the
+      // solver's 1e12 limit, though every weight is individually valid.
+      {"H ill-conditioned", [](Config& c) {
+         c.tracking_weight.setZero();
+         c.input_change_weight.setZero();
+         c.input_weight = Vector3(1e-13, 1.0, 1.0);
+       }, mpc::ConfigIssue::Hessian},
+  };
+  for (const auto& bad : cases) {
+    INFO(bad.what);
+    Config config;
+    bad.change(config);
+    auto planner = std::make_unique<Planner20>(config);
+    CHECK(planner->status() == mpc::PlannerStatus::InvalidConfig);
+    CHECK(planner->configIssue() == bad.issue);
+    CHECK(std::string(mpc::toString(planner->configIssue())).size() > 5);
+    REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<double>>{paperObstacle()}) ==
+            mpc::PlannerStatus::Success);
+    for (int k = 0; k < 2; ++k) {
+      CHECK(planner->step(start(), lemniscateReference(k)) == mpc::PlannerStatus::InvalidConfig);
+      CHECK(planner->result().status == mpc::PlannerStatus::InvalidConfig);
+      CHECK(planner->result().command.allFinite());
+      // Bounds with NaN/Inf have no meaning; for the others the command is inside.
+      if (config.input_lower.allFinite() && config.input_upper.allFinite()) {
+        CHECK(plantest::withinBounds<double>(planner->result().command, config.input_lower,
+                                             config.input_upper));
+      }
+    }
+  }
+}
+
+TEST_CASE("planner: invalid config whose bounds exclude zero still returns a bounded command",
+          "[planner][config][library-bug]") {
+  // LIBRARY BUG (reported): on InvalidConfig, step() computes the braking
+  // command but returns before finishStep(), so result().command keeps its
+  // previous value (zero on a fresh planner) — outside bounds that exclude 0,
+  // and not the braking command that result().fallback claims.
+  Config config;
+  config.sampling_time = 0.0;  // → InvalidConfig (SamplingTime)
+  config.input_lower = Vector3(0.2, -1.0, 0.5);
+  config.input_upper = Vector3(1.0, -0.1, 2.0);
+  auto planner = std::make_unique<Planner20>(config);
+  REQUIRE(planner->configIssue() == mpc::ConfigIssue::SamplingTime);
+  const Vector6 x = start();
+  CHECK(planner->step(x, lemniscateReference(0)) == mpc::PlannerStatus::InvalidConfig);
+  INFO("command " << planner->result().command.transpose() << ", fallback "
+                  << mpc::toString(planner->result().fallback));
+  CHECK(plantest::withinBounds<double>(planner->result().command, config.input_lower,
+                                       config.input_upper));
+  if (planner->result().fallback == mpc::Fallback::Braking) {
+    CHECK((planner->result().command - brakingCommand(x, config)).norm() < 1e-12);
+  }
+}
+
+TEST_CASE("planner: setWeightMatrices with the diagonal weights gives the same plan", "[planner][weights]") {
+  constexpr int n = 3 * kN;
+  auto diagonal = std::make_unique<Planner20>();
+  auto full = std::make_unique<Planner20>();
+  const Config c = diagonal->config();
+  MatrixX q = MatrixX::Zero(n, n), r = q, s = q;
+  for (int i = 0; i < n; ++i) {
+    q(i, i) = c.tracking_weight(i % 3);
+    r(i, i) = c.input_weight(i % 3);
+    s(i, i) = c.input_change_weight(i % 3);
+  }
+  REQUIRE(full->setWeightMatrices(q, r, s) == mpc::PlannerStatus::Success);
+  CHECK((MatrixX(full->cost().hessian) - MatrixX(diagonal->cost().hessian)).cwiseAbs().maxCoeff() <
+        1e-12);
+  for (auto* p : {diagonal.get(), full.get()}) {
+    REQUIRE(p->setObstacles(std::vector<mpc::Obstacle<double>>{paperObstacle()}) ==
+            mpc::PlannerStatus::Success);
+  }
+  Vector6 x = start();
+  double worst = 0.0;
+  int rows = 0;
+  for (int k = 0; k < 60; ++k) {
+    const auto ref = lemniscateReference(k);
+    const auto sd = diagonal->step(x, ref);
+    const auto sf = full->step(x, ref);
+    CAPTURE(k);
+    CHECK(sd == sf);
+    worst = std::max(worst, (diagonal->result().command - full->result().command).norm());
+    rows += diagonal->result().num_rows;
+    x = plantest::integrate<double>(x, diagonal->result().command, 0.2);
+  }
+  CAPTURE(rows);
+  CHECK(rows > 0);  // the comparison covered steps with obstacle rows
+  CHECK(worst < 1e-9);
+
+  SECTION("a different full R changes the plan (the matrices are used)") {
+    auto heavier = std::make_unique<Planner20>();
+    REQUIRE(heavier->setWeightMatrices(q, 10.0 * r, s) == mpc::PlannerStatus::Success);
+    auto plain = std::make_unique<Planner20>();
+    plain->step(start(), lemniscateReference(0));
+    heavier->step(start(), lemniscateReference(0));
+    CHECK((plain->result().command - heavier->result().command).norm() > 1e-3);
+  }
+}
+
+TEST_CASE("planner: setWeightMatrices refuses bad matrices and keeps the old weights", "[planner][weights]") {
+  constexpr int n = 3 * kN;
+  const MatrixX identity = MatrixX::Identity(n, n);
+  const MatrixX q = identity, r = 0.04 * identity, s = 0.005 * identity;
+  struct Bad {
+    const char* what;
+    MatrixX q, r, s;
+  };
+  MatrixX indefinite_r = r;
+  indefinite_r(5, 5) = -0.01;
+  MatrixX singular_r = r;
+  singular_r(7, 7) = 0.0;
+  MatrixX indefinite_q = q;
+  indefinite_q(0, 1) = indefinite_q(1, 0) = 2.0;  // eigenvalues 1 ± 2
+  MatrixX asymmetric_q = q;
+  asymmetric_q(0, 3) = 0.5;
+  MatrixX nan_s = s;
+  nan_s(2, 2) = kNaN;
+  MatrixX negative_s = -s;
+  const std::vector<Bad> cases{
+      {"indefinite R", q, indefinite_r, s},  {"singular R", q, singular_r, s},
+      {"indefinite Q", indefinite_q, r, s},  {"asymmetric Q", asymmetric_q, r, s},
+      {"NaN in S", q, r, nan_s},             {"negative S", q, r, negative_s},
+      {"wrong size R", q, MatrixX::Identity(n - 1, n - 1), s},
+  };
+  auto reference_planner = std::make_unique<Planner20>();
+  reference_planner->step(start(), lemniscateReference(0));
+  for (const auto& bad : cases) {
+    INFO(bad.what);
+    auto planner = std::make_unique<Planner20>();
+    CHECK(planner->setWeightMatrices(bad.q, bad.r, bad.s) == mpc::PlannerStatus::InvalidConfig);
+    CHECK(planner->status() == mpc::PlannerStatus::Success);  // old weights kept
+    CHECK(planner->step(start(), lemniscateReference(0)) == mpc::PlannerStatus::Success);
+    CHECK((planner->result().command - reference_planner->result().command).norm() < 1e-12);
+  }
+}
+
+TEST_CASE("planner: a collision seen one sample ahead at speed falls back to soft rows", "[planner][fallback]") {
+  // 3 m/s straight at a sphere: x̂₁ lands 0.6 m ahead, and with |u| ≤ 1 the
+  // first sample can move by at most ½h² = 0.02 m, so a sphere of r = 0.25
+  // centred 0.65 m ahead contains every reachable x̂₁: the hard QP is infeasible.
+  auto planner = std::make_unique<Planner20>();
+  const Config config = planner->config();
+  const Vector6 x = (Vector6() << 0, 0, 1, 3, 0, 0).finished();
+  mpc::Obstacle<double> wall;
+  wall.centre = Vector3(0.65, 0, 1);
+  wall.radius = 0.25;
+  REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<double>>{wall}) ==
+          mpc::PlannerStatus::Success);
+  const auto ref = plantest::straightReference<kN>(Vector3(0, 0, 1), Vector3(3, 0, 0), 0.2);
+  const auto status = planner->step(x, ref);
+  const auto& res = planner->result();
+  INFO("status " << mpc::toString(status) << ", qp solves " << res.qp_solves << ", rows "
+                 << res.num_rows << ", min clearance " << res.min_clearance);
+  CHECK(status == mpc::PlannerStatus::ObstaclesSoftened);
+  CHECK(res.fallback == mpc::Fallback::SoftRows);
+  CHECK(res.num_rows >= 1);
+  CHECK(res.rows[0].sample == 1);
+  checkCommandSane(*planner, config);
+  CHECK(plantest::planWithinBounds(res.planned_inputs, config.input_lower, config.input_upper));
+  CHECK(res.predicted_states.allFinite());
+  CHECK(res.min_clearance < 0.0);  // the soft plan admits the intrusion it could not avoid
+  // The soft plan still does its best: it brakes along x on the first input.
+  CHECK(res.command(0) < 0.0);
+  WARN("late-collision soft fallback: command " << res.command.transpose() << ", min clearance "
+                                                << res.min_clearance << " m");
+
+  // Closed loop through it: every step reports a status and a sane command.
+  Vector6 state = x;
+  for (int k = 0; k < 15; ++k) {
+    state = plantest::integrate<double>(state, planner->result().command, 0.2);
+    const auto s = planner->step(state, plantest::straightReference<kN>(
+                                            Vector3(0, 0, 1), Vector3(3, 0, 0), 0.2, 0.2 * (k + 1)));
+    INFO("k " << k << " status " << mpc::toString(s));
+    checkCommandSane(*planner, config);
+    CHECK(planner->result().predicted_states.allFinite());
+  }
+}
+
+TEST_CASE("planner: previous-plan and braking fallbacks when the soft QP fails", "[planner][fallback]") {
+  // The soft QP cannot fail on a sane problem. A vehicle inside a 1 km sphere
+  // with an absurd (but finite, so valid) slack price of 1e300 drives the soft
+  // solve into its iteration limit (measured: QpStatus::IterationLimit); then
+  // the planner must fall back to the previous plan shifted by one step, or,
+  // with no plan yet, brake.
+  Config config;
+  config.slack_penalty = 1e300;
+  auto planner = std::make_unique<Planner20>(config);
+  REQUIRE(planner->status() == mpc::PlannerStatus::Success);
+  mpc::Obstacle<double> huge;
+  huge.centre = Vector3(0, 0, 0.75);
+  huge.radius = 1e3;
+  const Vector6 x = (Vector6() << 0, 0, 0.2, 0.3, 0, 0).finished();
+  const auto ref = lemniscateReference(0);
+
+  SECTION("no previous plan: braking") {
+    REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<double>>{huge}) ==
+            mpc::PlannerStatus::Success);
+    const auto status = planner->step(x, ref);
+    INFO("qp " << mpc::toString(planner->result().qp.status));
+    CHECK(status == mpc::PlannerStatus::Braking);
+    CHECK(planner->result().fallback == mpc::Fallback::Braking);
+    checkCommandSane(*planner, config);
+    CHECK((planner->result().command - brakingCommand(x, config)).norm() < 1e-12);
+    CHECK(planner->result().predicted_states.allFinite());
+  }
+  SECTION("with a previous plan: the plan shifted by one step, last input held") {
+    REQUIRE(planner->step(x, ref) == mpc::PlannerStatus::Success);  // no obstacles yet
+    const Eigen::Matrix<double, 3, kN> previous = planner->result().planned_inputs;
+    REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<double>>{huge}) ==
+            mpc::PlannerStatus::Success);
+    const Vector6 next = planner->result().predicted_states.col(0);
+    const auto status = planner->step(next, lemniscateReference(1));
+    INFO("qp " << mpc::toString(planner->result().qp.status));
+    CHECK(status == mpc::PlannerStatus::PreviousPlanUsed);
+    CHECK(planner->result().fallback == mpc::Fallback::PreviousPlan);
+    checkCommandSane(*planner, config);
+    for (int i = 0; i + 1 < kN; ++i) {
+      CHECK((planner->result().planned_inputs.col(i) - previous.col(i + 1)).norm() < 1e-12);
+    }
+    CHECK((planner->result().planned_inputs.col(kN - 1) - previous.col(kN - 1)).norm() < 1e-12);
+    // The published states are that plan rolled out from the fed state.
+    Eigen::VectorXd u(3 * kN);
+    for (int i = 0; i < kN; ++i) u.segment<3>(3 * i) = planner->result().planned_inputs.col(i);
+    const Eigen::MatrixXd rolled =
+        plantest::rollStates(planner->result().smoothing.fed_state, u, 0.2);
+    CHECK((rolled - Eigen::MatrixXd(planner->result().predicted_states)).cwiseAbs().maxCoeff() <
+          1e-12);
+    // And again: a second failure shifts the shifted plan.
+    const auto again = planner->step(planner->result().predicted_states.col(0),
+                                     lemniscateReference(2));
+    CHECK(again == mpc::PlannerStatus::PreviousPlanUsed);
+    checkCommandSane(*planner, config);
+  }
+  SECTION("braking via invalid input (always reachable)") {
+    Vector6 bad = x;
+    bad(0) = kNaN;
+    CHECK(planner->step(bad, ref) == mpc::PlannerStatus::InvalidState);
+    CHECK(planner->result().fallback == mpc::Fallback::Braking);
+    checkCommandSane(*planner, config);
+  }
+}
+
+TEST_CASE("planner: an absurd but valid obstacle radius leaves no NaN in the result",
+          "[planner][bad-input][library-bug]") {
+  // LIBRARY BUG (reported): isValid() accepts any finite radius; with
+  // r = 1e200 around the vehicle the soft QP reports QpStatus::Optimal while
+  // its objective is inf/NaN (result().qp.objective). The command stays
+  // finite and bounded (the planner clamps it), but the result carries a NaN
+  // and a solver claiming optimality on overflowed numbers.
+  auto planner = std::make_unique<Planner20>();
+  const Config config = planner->config();
+  const Vector6 x = (Vector6() << 0, 0, 0.2, 0.3, 0, 0).finished();
+  REQUIRE(planner->step(x, lemniscateReference(0)) == mpc::PlannerStatus::Success);
+  mpc::Obstacle<double> huge;
+  huge.centre = Vector3(0, 0, 0.75);
+  huge.radius = GENERATE(1e200, 1e300);
+  INFO("radius " << huge.radius);
+  REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<double>>{huge}) ==
+          mpc::PlannerStatus::Success);
+  for (int k = 1; k <= 2; ++k) {
+    const auto status = planner->step(x, lemniscateReference(k));
+    const auto& res = planner->result();
+    INFO("k " << k << " status " << mpc::toString(status) << ", qp " << mpc::toString(res.qp.status)
+              << ", objective " << res.qp.objective);
+    checkCommandSane(*planner, config);
+    CHECK(res.planned_inputs.allFinite());
+    CHECK(res.predicted_states.allFinite());
+    CHECK(!std::isnan(res.min_clearance));
+    if (res.qp.status == mpc::QpStatus::Optimal) CHECK(std::isfinite(res.qp.objective));
+  }
+}
+
+TEST_CASE("planner: the horizon extremes N = 1 and N = 100", "[planner]") {
+  SECTION("N = 1") {
+    mpc::Planner<1> planner;
+    REQUIRE(planner.status() == mpc::PlannerStatus::Success);
+    Vector6 x = start();
+    for (int k = 0; k < 50; ++k) {
+      Eigen::Matrix<double, 3, 1> ref;
+      mpc::sampleHorizon(mpc::Lemniscate<double>{}, 0.2 * k, 0.2, ref);
+      CHECK(planner.step(x, ref) == mpc::PlannerStatus::Success);
+      checkCommandSane(planner, planner.config());
+      x = plantest::integrate<double>(x, planner.result().command, 0.2);
+    }
+  }
+  SECTION("N = 100 (heap)") {
+    auto planner = std::make_unique<mpc::Planner<100>>();
+    REQUIRE(planner->status() == mpc::PlannerStatus::Success);
+    REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<double>>{paperObstacle()}) ==
+            mpc::PlannerStatus::Success);
+    Vector6 x = (Vector6() << 0, 0, 0.2, 0, 0, 0).finished();
+    double min_distance = kInf;
+    for (int k = 0; k < 60; ++k) {
+      Eigen::Matrix<double, 3, 100> ref;
+      mpc::sampleHorizon(mpc::Lemniscate<double>{}, 0.2 * k, 0.2, ref);
+      const auto status = planner->step(x, ref);
+      INFO("k " << k << " status " << mpc::toString(status));
+      CHECK(status != mpc::PlannerStatus::InvalidConfig);
+      checkCommandSane(*planner, planner->config());
+      x = plantest::integrate<double>(x, planner->result().command, 0.2);
+      min_distance = std::min(min_distance, (x.head<3>() - Vector3(0, 0, 0.75)).norm());
+    }
+    WARN("N = 100, 60 steps of the obstacle scenario: min distance " << min_distance << " m");
+    CHECK(min_distance >= 0.25 - 1e-6);
+  }
+}

@@ -1,0 +1,324 @@
+// Seeded random QPs (ProxSuite-style: a feasible point first, constraints
+// around it): every answer is checked by its KKT conditions, small ones
+// against brute-force enumeration of active sets, warm starts against cold
+// ones, and the fixed-size solver against the dynamic one.
+#include <mpc/qp/qp_solver.hpp>
+
+#include "qp_test_utils.hpp"
+
+#include <catch2/catch.hpp>
+
+#include <Eigen/Cholesky>
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+namespace {
+
+using mpc::QpStatus;
+using qptest::QpData;
+using qptest::Rng;
+
+/// Sizes and conditioning drawn from the seed; seeds ≡ 0 and 1 (mod 100) are
+/// the extremes (one variable, no rows; 40 variables, 30 rows).
+qptest::RandomQpOptions drawOptions(Rng& rng, int seed, int max_n, int max_rows,
+                                    double max_log_condition) {
+  qptest::RandomQpOptions o;
+  o.n = rng.integer(1, max_n);
+  o.m_eq = rng.integer(0, std::min(o.n, max_rows / 5));
+  o.m_ineq = rng.integer(0, max_rows - o.m_eq);
+  o.condition = std::pow(10.0, rng.uniform(0.0, max_log_condition));
+  if (seed % 100 == 0) {
+    o.n = 1;
+    o.m_eq = 0;
+    o.m_ineq = 0;
+  } else if (seed % 100 == 1) {
+    o.n = max_n;
+    o.m_eq = max_rows / 5;
+    o.m_ineq = max_rows - o.m_eq;
+  }
+  return o;
+}
+
+template <typename Scalar>
+qptest::SolverOutput solveOnce(const QpData<Scalar>& qp, int extra_rows = 0,
+                               mpc::QpInfo<Scalar>* info = nullptr) {
+  mpc::QpSolver<Scalar> solver(qp.n(), qp.m() + extra_rows);
+  REQUIRE(solver.setHessian(qp.H) == QpStatus::Optimal);
+  const QpStatus status = qptest::solveWith(solver, qp);
+  CHECK(solver.info().status == status);
+  if (info != nullptr) *info = solver.info();
+  return qptest::readOutput(solver, status, qp.m());
+}
+
+double relativeDistance(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+  return (a - b).cwiseAbs().maxCoeff() / (1.0 + b.cwiseAbs().maxCoeff());
+}
+
+}  // namespace
+
+TEST_CASE("QP random: feasible problems satisfy KKT (double)", "[qp][random]") {
+  const int seed = GENERATE(range(0, 400));
+  CAPTURE(seed);
+  Rng rng(static_cast<std::uint64_t>(seed));
+  const qptest::RandomQpOptions o = drawOptions(rng, seed, 40, 30, 4.0);
+  CAPTURE(o.n, o.m_ineq, o.m_eq, o.condition);
+  const QpData<double> qp = qptest::randomFeasibleQp(rng, o);
+
+  mpc::QpInfo<double> info;
+  const qptest::SolverOutput out = solveOnce(qp, rng.integer(0, 3), &info);
+  REQUIRE(out.status == QpStatus::Optimal);
+  REQUIRE(out.x.allFinite());
+  const qptest::KktResiduals r = qptest::kktResiduals(qp, out);
+  qptest::checkKkt(r, 1e-8);
+
+  // The info struct reports the same answer.
+  const double objective = qptest::objective(qp, out.x);
+  CHECK(info.objective == Approx(objective).epsilon(1e-10).margin(1e-10));
+  CHECK(info.primal_residual <= 1e-8 * (1.0 + out.x.cwiseAbs().maxCoeff()));
+  CHECK(info.dual_residual <= 1e-8 * (1.0 + qp.f.cwiseAbs().maxCoeff() +
+                                      qp.H.cwiseAbs().maxCoeff() * out.x.cwiseAbs().maxCoeff()));
+  int active = 0;
+  for (int side : out.sides) active += side != 0 ? 1 : 0;
+  CHECK(info.active_constraints == active);
+  CHECK(active <= o.n);
+
+  // Without residuals the objective comes from the multipliers instead.
+  mpc::QpSolver<double> lean(qp.n(), qp.m());
+  lean.settings.compute_residuals = false;
+  REQUIRE(lean.setHessian(qp.H) == QpStatus::Optimal);
+  REQUIRE(qptest::solveWith(lean, qp) == QpStatus::Optimal);
+  CHECK(lean.info().objective ==
+        Approx(objective).epsilon(1e-8).margin(1e-8 * (1.0 + qp.f.cwiseAbs().maxCoeff())));
+  CHECK(relativeDistance(lean.solution(), out.x) <= 1e-12);
+}
+
+TEST_CASE("QP random: feasible problems satisfy KKT (float)", "[qp][random][float]") {
+  const int seed = GENERATE(range(0, 200));
+  CAPTURE(seed);
+  Rng rng(static_cast<std::uint64_t>(seed) + 100000u);
+  qptest::RandomQpOptions o = drawOptions(rng, seed, 12, 10, 2.0);
+  // No inequality passes exactly through the feasible point: rounding to float
+  // can make such a vertex empty by far more than float's tolerances (two
+  // nearly parallel rows meeting at a point move that point a lot).
+  o.p_tight = 0.0;
+  CAPTURE(o.n, o.m_ineq, o.m_eq, o.condition);
+  // Round the problem to float once; the float solver and the checker see
+  // that one. (Rounding can make constraints that meet at the feasible point
+  // inconsistent by ~1e-7, which float's tolerances absorb and double's do not.)
+  const QpData<double> qp = qptest::randomFeasibleQp(rng, o);
+  const QpData<float> qpf = qp.cast<float>();
+  const qptest::SolverOutput out = solveOnce(qpf);
+  REQUIRE(out.status == QpStatus::Optimal);
+  REQUIRE(out.x.allFinite());
+  qptest::checkKkt(qptest::kktResiduals(qpf, out), 1e-3);
+
+  // The double solver on the unrounded data finds (nearly) the same point.
+  const qptest::SolverOutput reference = solveOnce(qp);
+  REQUIRE(reference.status == QpStatus::Optimal);
+  CHECK(relativeDistance(out.x, reference.x) <= 1e-3);
+}
+
+TEST_CASE("QP random: agrees with brute-force enumeration of active sets",
+          "[qp][random][brute-force]") {
+  const int seed = GENERATE(range(0, 150));
+  CAPTURE(seed);
+  Rng rng(static_cast<std::uint64_t>(seed) + 200000u);
+  qptest::RandomQpOptions o;
+  o.n = rng.integer(1, 4);
+  o.m_eq = rng.integer(0, 3) == 0 ? 1 : 0;
+  o.m_ineq = rng.integer(0, 4 - o.m_eq);
+  o.condition = std::pow(10.0, rng.uniform(0.0, 3.0));
+  o.p_tight = 0.3;  // more constraints through the feasible point: degenerate vertices
+  CAPTURE(o.n, o.m_ineq, o.m_eq, o.condition);
+  const QpData<double> qp = qptest::randomFeasibleQp(rng, o);
+
+  const qptest::BruteForceResult best = qptest::bruteForce(qp);
+  REQUIRE(best.feasible);  // the generator builds feasible problems
+  const qptest::SolverOutput out = solveOnce(qp);
+  REQUIRE(out.status == QpStatus::Optimal);
+  CHECK(qptest::objective(qp, out.x) ==
+        Approx(best.objective).epsilon(1e-9).margin(1e-9));
+  CHECK(relativeDistance(out.x, best.x) <= 1e-7);
+  qptest::checkKkt(qptest::kktResiduals(qp, out), 1e-8);
+}
+
+TEST_CASE("QP random: infeasible problems are reported Infeasible",
+          "[qp][random][brute-force][infeasible]") {
+  const int seed = GENERATE(range(0, 90));
+  CAPTURE(seed);
+  Rng rng(static_cast<std::uint64_t>(seed) + 300000u);
+  qptest::RandomQpOptions o;
+  o.n = rng.integer(1, 4);
+  o.m_eq = 0;
+  o.m_ineq = rng.integer(0, 2);
+  const QpData<double> feasible = qptest::randomFeasibleQp(rng, o);
+  QpData<double> qp = feasible;
+  const std::string how = qptest::makeInfeasible(rng, qp, seed % 6);
+  CAPTURE(how, qp.n(), qp.m());
+
+  REQUIRE_FALSE(qptest::bruteForce(qp).feasible);
+  const qptest::SolverOutput out = solveOnce(qp, 1);
+  CHECK(out.status == QpStatus::Infeasible);
+  CHECK(out.x.allFinite());
+  CHECK(out.y_bounds.allFinite());
+  CHECK(out.y_rows.allFinite());
+
+  // Warm starts must not turn the verdict: from random sides of the
+  // constraints (sides that exist), then from any side, ±infinity included.
+  mpc::QpSolver<double> solver(qp.n(), qp.m());
+  REQUIRE(solver.setHessian(qp.H) == QpStatus::Optimal);
+  typename mpc::QpSolver<double>::ActiveSet guess = solver.activeSet();
+  const int n = qp.n();
+  for (int c = 0; c < n + qp.m(); ++c) {
+    const double lo = c < n ? qp.lb(c) : qp.lA(c - n);
+    const double hi = c < n ? qp.ub(c) : qp.uA(c - n);
+    const int side = rng.integer(-1, 1);
+    guess(c) = static_cast<signed char>(
+        (side > 0 && std::isfinite(hi)) || (side < 0 && std::isfinite(lo)) ? side : 0);
+  }
+  solver.setWarmStart(guess);
+  CHECK(qptest::solveWith(solver, qp) == QpStatus::Infeasible);
+  CHECK(solver.info().warm_started);
+  CHECK(solver.solution().allFinite());
+
+  for (int c = 0; c < n + qp.m(); ++c) guess(c) = static_cast<signed char>(rng.integer(-1, 1));
+  solver.setWarmStart(guess);
+  {
+    INFO("warm start naming sides at infinity");
+    CHECK(qptest::solveWith(solver, qp) == QpStatus::Infeasible);
+    CHECK(solver.solution().allFinite());
+  }
+}
+
+TEST_CASE("QP random: warm start gives the cold answer", "[qp][random][warm-start]") {
+  const int seed = GENERATE(range(0, 80));
+  const std::string start =
+      GENERATE(as<std::string>{}, "cold", "cold solution", "wrong guess", "random", "all active",
+               "random, infinite sides too", "all upper, infinite sides too");
+  CAPTURE(seed, start);
+  Rng rng(static_cast<std::uint64_t>(seed) + 400000u);
+  const qptest::RandomQpOptions o = drawOptions(rng, seed, 25, 20, 3.0);
+  CAPTURE(o.n, o.m_ineq, o.m_eq, o.condition);
+  const QpData<double> qp = qptest::randomFeasibleQp(rng, o);
+
+  mpc::QpSolver<double> cold(qp.n(), qp.m());
+  REQUIRE(cold.setHessian(qp.H) == QpStatus::Optimal);
+  REQUIRE(qptest::solveWith(cold, qp) == QpStatus::Optimal);
+
+  mpc::QpSolver<double> warm(qp.n(), qp.m());
+  REQUIRE(warm.setHessian(qp.H) == QpStatus::Optimal);
+  typename mpc::QpSolver<double>::ActiveSet guess = cold.activeSet();
+  const int n = qp.n();
+  // The side `preferred` if that side of c is finite, else its other side if
+  // that one is, else inactive.
+  auto finiteSide = [&](Eigen::Index c, int preferred) {
+    if (c >= n + qp.m()) return 0;
+    const double lo = c < n ? qp.lb(c) : qp.lA(c - n);
+    const double hi = c < n ? qp.ub(c) : qp.uA(c - n);
+    if (preferred > 0 ? std::isfinite(hi) : std::isfinite(lo)) return preferred;
+    if (std::isfinite(hi)) return 1;
+    if (std::isfinite(lo)) return -1;
+    return 0;
+  };
+  auto randomSide = [&]() { return rng.chance(0.5) ? 1 : -1; };
+  if (start == "wrong guess") {
+    // Every active side flipped (where the other side exists), and a third of
+    // the inactive ones switched on.
+    for (Eigen::Index c = 0; c < guess.size(); ++c) {
+      if (guess(c) != 0) {
+        guess(c) = static_cast<signed char>(finiteSide(c, -guess(c)));
+      } else if (rng.chance(1.0 / 3.0)) {
+        guess(c) = static_cast<signed char>(finiteSide(c, randomSide()));
+      }
+    }
+  } else if (start == "random") {
+    for (Eigen::Index c = 0; c < guess.size(); ++c) {
+      guess(c) = static_cast<signed char>(rng.chance(1.0 / 3.0) ? 0 : finiteSide(c, randomSide()));
+    }
+  } else if (start == "all active") {
+    for (Eigen::Index c = 0; c < guess.size(); ++c) {
+      guess(c) = static_cast<signed char>(finiteSide(c, randomSide()));
+    }
+  } else if (start == "random, infinite sides too") {
+    // A guess may name a side the constraint does not have (±infinity):
+    // qp_solver.hpp promises that a wrong guess never costs correctness.
+    for (Eigen::Index c = 0; c < guess.size(); ++c) {
+      guess(c) = static_cast<signed char>(rng.integer(-1, 1));
+    }
+  } else if (start == "all upper, infinite sides too") {
+    guess.setConstant(1);
+  }
+  if (start != "cold") warm.setWarmStart(guess);
+  REQUIRE(qptest::solveWith(warm, qp) == QpStatus::Optimal);
+  CHECK(warm.info().warm_started == (start != "cold"));
+  CHECK(relativeDistance(warm.solution(), cold.solution()) <= 1e-9);
+  const qptest::SolverOutput out = qptest::readOutput(warm, QpStatus::Optimal, qp.m());
+  qptest::checkKkt(qptest::kktResiduals(qp, out), 1e-8);
+  if (start == "cold solution") {
+    // Starting from the answer, nothing needs to change.
+    CHECK(warm.info().iterations == 0);
+  }
+  // The warm start is consumed: the next solve is cold again.
+  REQUIRE(qptest::solveWith(warm, qp) == QpStatus::Optimal);
+  CHECK_FALSE(warm.info().warm_started);
+  CHECK(relativeDistance(warm.solution(), cold.solution()) <= 1e-12);
+}
+
+TEST_CASE("QP random: fixed-size and dynamic solvers agree", "[qp][random][fixed-size]") {
+  const int seed = GENERATE(range(0, 60));
+  CAPTURE(seed);
+  Rng rng(static_cast<std::uint64_t>(seed) + 500000u);
+  qptest::RandomQpOptions o;
+  o.n = 6;
+  o.m_eq = rng.integer(0, 1);
+  o.m_ineq = rng.integer(0, 5 - o.m_eq);
+  o.condition = std::pow(10.0, rng.uniform(0.0, 3.0));
+  const QpData<double> qp = qptest::randomFeasibleQp(rng, o);
+  CAPTURE(qp.m());
+
+  mpc::QpSolver<double, 6, 5> fixed;
+  mpc::QpSolver<double> dynamic(6, 5);
+  REQUIRE(fixed.setHessian(qp.H) == QpStatus::Optimal);
+  REQUIRE(dynamic.setHessian(qp.H) == QpStatus::Optimal);
+  const QpStatus a = qptest::solveWith(fixed, qp);
+  const QpStatus b = qptest::solveWith(dynamic, qp);
+  REQUIRE(a == QpStatus::Optimal);
+  CHECK(b == a);
+  CHECK(relativeDistance(fixed.solution(), dynamic.solution()) <= 1e-12);
+  CHECK(fixed.info().iterations == dynamic.info().iterations);
+  for (int c = 0; c < 6 + qp.m(); ++c) CHECK(fixed.activeSet()(c) == dynamic.activeSet()(c));
+
+  // The fixed-size float solver on the rounded data, against the double answer.
+  const QpData<float> qpf = qp.cast<float>();
+  mpc::QpSolver<float, 6, 5> single;
+  if (o.condition <= 100.0) {
+    REQUIRE(single.setHessian(qpf.H) == QpStatus::Optimal);
+    REQUIRE(qptest::solveWith(single, qpf) == QpStatus::Optimal);
+    CHECK(relativeDistance(single.solution().cast<double>(), fixed.solution()) <= 1e-3);
+  }
+}
+
+TEST_CASE("QP random: caller-supplied row directions give the same answer",
+          "[qp][random][directions]") {
+  // qp_solver.hpp: solve(..., row_directions = H⁻¹Aᵀ) returns "the same result
+  // either way".
+  const int seed = GENERATE(range(0, 60));
+  CAPTURE(seed);
+  Rng rng(static_cast<std::uint64_t>(seed) + 600000u);
+  const qptest::RandomQpOptions o = drawOptions(rng, seed, 30, 20, 3.0);
+  const QpData<double> qp = qptest::randomFeasibleQp(rng, o);
+  CAPTURE(qp.n(), qp.m());
+  const Eigen::MatrixXd directions = qp.H.llt().solve(qp.A.transpose());
+
+  mpc::QpSolver<double> plain(qp.n(), qp.m());
+  mpc::QpSolver<double> given(qp.n(), qp.m());
+  REQUIRE(plain.setHessian(qp.H) == QpStatus::Optimal);
+  REQUIRE(given.setHessian(qp.H) == QpStatus::Optimal);
+  REQUIRE(qptest::solveWith(plain, qp) == QpStatus::Optimal);
+  REQUIRE(given.solve(qp.f, qp.lb, qp.ub, qp.A, qp.lA, qp.uA, directions) == QpStatus::Optimal);
+  CHECK(relativeDistance(given.solution(), plain.solution()) <= 1e-10);
+  qptest::checkKkt(qptest::kktResiduals(qp, qptest::readOutput(given, QpStatus::Optimal, qp.m())),
+                   1e-8);
+}
