@@ -327,11 +327,11 @@ TEST_CASE("planner: invalid configurations", "[planner][config]") {
 }
 
 TEST_CASE("planner: invalid config whose bounds exclude zero still returns a bounded command",
-          "[planner][config][library-bug]") {
-  // LIBRARY BUG (reported): on InvalidConfig, step() computes the braking
-  // command but returns before finishStep(), so result().command keeps its
-  // previous value (zero on a fresh planner) — outside bounds that exclude 0,
-  // and not the braking command that result().fallback claims.
+          "[planner][config]") {
+  // Regression: on InvalidConfig, step() once computed the braking command
+  // but returned before publishing it, so result().command kept its previous
+  // value (zero on a fresh planner) — outside bounds that exclude 0, and not
+  // the braking command that result().fallback claims.
   Config config;
   config.sampling_time = 0.0;  // → InvalidConfig (SamplingTime)
   config.input_lower = Vector3(0.2, -1.0, 0.5);
@@ -538,12 +538,11 @@ TEST_CASE("planner: previous-plan and braking fallbacks when the soft QP fails",
 }
 
 TEST_CASE("planner: an absurd but valid obstacle radius leaves no NaN in the result",
-          "[planner][bad-input][library-bug]") {
-  // LIBRARY BUG (reported): isValid() accepts any finite radius; with
-  // r = 1e200 around the vehicle the soft QP reports QpStatus::Optimal while
-  // its objective is inf/NaN (result().qp.objective). The command stays
-  // finite and bounded (the planner clamps it), but the result carries a NaN
-  // and a solver claiming optimality on overflowed numbers.
+          "[planner][bad-input]") {
+  // Regression: isValid() accepts any finite radius; with r = 1e200 around
+  // the vehicle the soft QP once reported QpStatus::Optimal with an inf/NaN
+  // objective. The solver now reports overflow as InvalidInput (and zeroes
+  // its info), so the planner falls back and no NaN reaches the result.
   auto planner = std::make_unique<Planner20>();
   const Config config = planner->config();
   const Vector6 x = (Vector6() << 0, 0, 0.2, 0.3, 0, 0).finished();
