@@ -185,7 +185,8 @@ template <int N, typename Scalar, int MaxObstacles>
 template <typename DerivedRef>
 PlannerStatus Planner<N, Scalar, MaxObstacles>::step(
     const StateVector& measured, const Eigen::MatrixBase<DerivedRef>& reference) {
-  const auto start = std::chrono::steady_clock::now();
+  const auto start = config_.measure_time ? std::chrono::steady_clock::now()
+                                           : std::chrono::steady_clock::time_point{};
   result_.fallback = Fallback::None;
   result_.num_rows = 0;
   result_.qp_solves = 0;
