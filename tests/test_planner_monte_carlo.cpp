@@ -305,7 +305,8 @@ void checkCounts(const Counts& counts, int runs) {
 }  // namespace
 
 TEST_CASE("monte carlo: random obstacles, references, disturbances and noise", "[planner][monte-carlo]") {
-  const int runs = plantest::scaled(300, 60);
+  // The same 300 seeds in every build: even under ASan/UBSan this takes ~10 s.
+  const int runs = 300;
   const Counts counts = runBatch(runs, 50000u, Harshness{});
   WARN("monte carlo (noise, kicks, moving obstacles): " << summary(counts));
   checkCounts(counts, runs);
@@ -316,7 +317,7 @@ TEST_CASE("monte carlo: static obstacles, no noise, no kicks", "[planner][monte-
   // Every collision here comes from a sphere that the vehicle cannot leave or
   // avoid any more when it is first seen (placed 0.5–5 s ahead on the path,
   // radius up to 0.5 m, |u| ≤ 1 m/s²): the count measures late detection only.
-  const int runs = plantest::scaled(150, 30);
+  const int runs = 150;
   const Counts counts = runBatch(runs, 70000u, Harshness{false, false, false});
   WARN("monte carlo (static, noiseless, no kicks): " << summary(counts));
   checkCounts(counts, runs);
