@@ -310,7 +310,11 @@ TEST_CASE("QP random: caller-supplied row directions give the same answer",
   const qptest::RandomQpOptions o = drawOptions(rng, seed, 30, 20, 3.0);
   const QpData<double> qp = qptest::randomFeasibleQp(rng, o);
   CAPTURE(qp.n(), qp.m());
-  const Eigen::MatrixXd directions = qp.H.llt().solve(qp.A.transpose());
+  // Eigen's triangular solve binds a null reference on an empty right-hand
+  // side (UBSan), so a problem without rows gets an empty n×0 matrix.
+  const Eigen::MatrixXd directions = qp.m() > 0
+                                         ? Eigen::MatrixXd(qp.H.llt().solve(qp.A.transpose()))
+                                         : Eigen::MatrixXd(qp.n(), 0);
 
   mpc::QpSolver<double> plain(qp.n(), qp.m());
   mpc::QpSolver<double> given(qp.n(), qp.m());
