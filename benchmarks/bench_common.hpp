@@ -47,8 +47,11 @@ inline std::vector<Obstacle<double>> obstacleSet(int count) {
 
 /// Runs the closed loop (linear plant) and records every step's hard QP.
 template <int N>
-RecordedRun recordRun(int obstacles, int steps = 100) {
-  auto planner = std::make_unique<Planner<N>>();
+RecordedRun recordRun(int obstacles, ObstacleRowPolicy policy = ObstacleRowPolicy::EveryCollision,
+                      int steps = 100) {
+  PlannerConfig<double> config;
+  config.row_policy = policy;
+  auto planner = std::make_unique<Planner<N>>(config);
   planner->setObstacles(obstacleSet(obstacles));
   RecordedRun run;
   State<double> x;

@@ -15,18 +15,24 @@ namespace {
 
 using mpc::bench::RecordedRun;
 
-template <int N>
+using mpc::ObstacleRowPolicy;
+
+template <int N, ObstacleRowPolicy Policy = ObstacleRowPolicy::FirstCollision>
 const RecordedRun& run() {
-  static const RecordedRun recorded = mpc::bench::recordRun<N>(1);
+  static const RecordedRun recorded = mpc::bench::recordRun<N>(1, Policy);
   return recorded;
 }
 
 // Solves the recorded QPs in order, one per iteration; warm starts from the
-// previous active set moved one stage (3 bounds) forward, as the planner does.
-template <int N, bool Warm>
+// previous bound set moved one stage (3 bounds) forward, as the planner does
+// (rows are not guessed: the recording does not say which row is which).
+// FirstCollision is the paper's QP (0–3 rows at N = 20, a few more at long
+// horizons after refinement); EveryCollision, the planner's default, adds a
+// row per colliding sample, so its row count grows with N.
+template <int N, bool Warm, ObstacleRowPolicy Policy>
 void BM_PaperQp(benchmark::State& state) {
   constexpr int n = 3 * N;
-  const RecordedRun& rec = run<N>();
+  const RecordedRun& rec = run<N, Policy>();
   auto solver = std::make_unique<mpc::QpSolver<double, n, n>>();
   solver->settings.compute_residuals = false;
   solver->setHessian(rec.hessian);
@@ -35,12 +41,13 @@ void BM_PaperQp(benchmark::State& state) {
   std::vector<double> samples;
   std::size_t k = 0;
   long iterations = 0;
+  long rows = 0;
   for (auto _ : state) {
     const auto& qp = rec.qps[k];
     if (Warm) {
       const auto& last = solver->activeSet();
       for (int i = 0; i < n; ++i) warm(i) = last(i < n - 3 ? i + 3 : i);
-      for (int r = 0; r < n; ++r) warm(n + r) = r < qp.rows.rows() ? -1 : 0;
+      for (int r = 0; r < n; ++r) warm(n + r) = 0;
       solver->setWarmStart(warm);
     }
     const auto t0 = std::chrono::steady_clock::now();
@@ -49,11 +56,14 @@ void BM_PaperQp(benchmark::State& state) {
     benchmark::DoNotOptimize(solver->solution().data());
     samples.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
     iterations += solver->info().iterations;
+    rows += qp.rows.rows();
     k = (k + 1) % rec.qps.size();
   }
   mpc::bench::reportPercentiles(state, samples);
   state.counters["mean_iter"] =
       benchmark::Counter(static_cast<double>(iterations), benchmark::Counter::kAvgIterations);
+  state.counters["mean_rows"] =
+      benchmark::Counter(static_cast<double>(rows), benchmark::Counter::kAvgIterations);
 }
 
 // The floor: x = −L⁻ᵀ(L⁻¹f) with a stored inverse Cholesky factor.
@@ -76,14 +86,30 @@ void BM_UnconstrainedFloor(benchmark::State& state) {
 
 }  // namespace
 
-BENCHMARK_TEMPLATE(BM_PaperQp, 10, false)->Name("PaperQp/N10/cold");
-BENCHMARK_TEMPLATE(BM_PaperQp, 10, true)->Name("PaperQp/N10/warm");
-BENCHMARK_TEMPLATE(BM_PaperQp, 20, false)->Name("PaperQp/N20/cold");
-BENCHMARK_TEMPLATE(BM_PaperQp, 20, true)->Name("PaperQp/N20/warm");
-BENCHMARK_TEMPLATE(BM_PaperQp, 40, false)->Name("PaperQp/N40/cold");
-BENCHMARK_TEMPLATE(BM_PaperQp, 40, true)->Name("PaperQp/N40/warm");
-BENCHMARK_TEMPLATE(BM_PaperQp, 80, false)->Name("PaperQp/N80/cold");
-BENCHMARK_TEMPLATE(BM_PaperQp, 80, true)->Name("PaperQp/N80/warm");
+BENCHMARK_TEMPLATE(BM_PaperQp, 10, false, ObstacleRowPolicy::FirstCollision)
+    ->Name("PaperQp/N10/cold");
+BENCHMARK_TEMPLATE(BM_PaperQp, 10, true, ObstacleRowPolicy::FirstCollision)
+    ->Name("PaperQp/N10/warm");
+BENCHMARK_TEMPLATE(BM_PaperQp, 20, false, ObstacleRowPolicy::FirstCollision)
+    ->Name("PaperQp/N20/cold");
+BENCHMARK_TEMPLATE(BM_PaperQp, 20, true, ObstacleRowPolicy::FirstCollision)
+    ->Name("PaperQp/N20/warm");
+BENCHMARK_TEMPLATE(BM_PaperQp, 40, false, ObstacleRowPolicy::FirstCollision)
+    ->Name("PaperQp/N40/cold");
+BENCHMARK_TEMPLATE(BM_PaperQp, 40, true, ObstacleRowPolicy::FirstCollision)
+    ->Name("PaperQp/N40/warm");
+BENCHMARK_TEMPLATE(BM_PaperQp, 80, false, ObstacleRowPolicy::FirstCollision)
+    ->Name("PaperQp/N80/cold");
+BENCHMARK_TEMPLATE(BM_PaperQp, 80, true, ObstacleRowPolicy::FirstCollision)
+    ->Name("PaperQp/N80/warm");
+BENCHMARK_TEMPLATE(BM_PaperQp, 10, true, ObstacleRowPolicy::EveryCollision)
+    ->Name("DefaultPolicyQp/N10/warm");
+BENCHMARK_TEMPLATE(BM_PaperQp, 20, true, ObstacleRowPolicy::EveryCollision)
+    ->Name("DefaultPolicyQp/N20/warm");
+BENCHMARK_TEMPLATE(BM_PaperQp, 40, true, ObstacleRowPolicy::EveryCollision)
+    ->Name("DefaultPolicyQp/N40/warm");
+BENCHMARK_TEMPLATE(BM_PaperQp, 80, true, ObstacleRowPolicy::EveryCollision)
+    ->Name("DefaultPolicyQp/N80/warm");
 BENCHMARK_TEMPLATE(BM_UnconstrainedFloor, 10)->Name("UnconstrainedFloor/N10");
 BENCHMARK_TEMPLATE(BM_UnconstrainedFloor, 20)->Name("UnconstrainedFloor/N20");
 BENCHMARK_TEMPLATE(BM_UnconstrainedFloor, 40)->Name("UnconstrainedFloor/N40");

@@ -136,6 +136,9 @@ struct RandomQpOptions {
   double p_fixed = 0.05;   ///< probability a bound is an equality lb = ub (within the budget)
   double p_tight = 0.2;    ///< probability a side passes exactly through the feasible point
   double p_sparse = 0.3;   ///< probability an entry of a row is zero
+  /// H is block diagonal up to a permutation with at most this many blocks
+  /// (each variable joins a random one), as the MPC's per-axis H is.
+  int blocks = 1;
 };
 
 /// ProxSuite-style feasible random QP: pick the point x_f first, build bounds
@@ -148,6 +151,19 @@ inline QpData<double> randomFeasibleQp(Rng& rng, const RandomQpOptions& o,
   const int m = o.m_ineq + o.m_eq;
   QpData<double> qp = emptyQp(n, m);
   qp.H = randomSpd(rng, n, o.condition, rng.uniform(0.5, 5.0));
+  if (o.blocks > 1) {
+    // Principal submatrices of an SPD matrix are SPD, so dropping the
+    // couplings between groups keeps H positive definite.
+    std::vector<int> group(static_cast<std::size_t>(n));
+    for (int& g : group) g = rng.integer(0, o.blocks - 1);
+    for (int i = 0; i < n; ++i) {
+      for (int j = 0; j < n; ++j) {
+        if (group[static_cast<std::size_t>(i)] != group[static_cast<std::size_t>(j)]) {
+          qp.H(i, j) = 0.0;
+        }
+      }
+    }
+  }
   const VectorX<double> xf = rng.uniformVector(n, -1.0, 1.0);
   if (feasible_point != nullptr) *feasible_point = xf;
 

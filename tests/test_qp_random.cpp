@@ -62,8 +62,11 @@ TEST_CASE("QP random: feasible problems satisfy KKT (double)", "[qp][random]") {
   const int seed = GENERATE(range(0, 400));
   CAPTURE(seed);
   Rng rng(static_cast<std::uint64_t>(seed));
-  const qptest::RandomQpOptions o = drawOptions(rng, seed, 40, 30, 4.0);
-  CAPTURE(o.n, o.m_ineq, o.m_eq, o.condition);
+  qptest::RandomQpOptions o = drawOptions(rng, seed, 40, 30, 4.0);
+  // One seed in three: H block diagonal up to a permutation, which the solver
+  // exploits in its H⁻¹ products (the planner's per-axis H is of this kind).
+  if (seed % 3 == 2) o.blocks = rng.integer(2, 6);
+  CAPTURE(o.n, o.m_ineq, o.m_eq, o.condition, o.blocks);
   const QpData<double> qp = qptest::randomFeasibleQp(rng, o);
 
   mpc::QpInfo<double> info;
@@ -131,7 +134,8 @@ TEST_CASE("QP random: agrees with brute-force enumeration of active sets",
   o.m_ineq = rng.integer(0, 4 - o.m_eq);
   o.condition = std::pow(10.0, rng.uniform(0.0, 3.0));
   o.p_tight = 0.3;  // more constraints through the feasible point: degenerate vertices
-  CAPTURE(o.n, o.m_ineq, o.m_eq, o.condition);
+  if (seed % 2 == 1) o.blocks = 2;  // block-diagonal H (see the KKT case above)
+  CAPTURE(o.n, o.m_ineq, o.m_eq, o.condition, o.blocks);
   const QpData<double> qp = qptest::randomFeasibleQp(rng, o);
 
   const qptest::BruteForceResult best = qptest::bruteForce(qp);
@@ -307,7 +311,8 @@ TEST_CASE("QP random: caller-supplied row directions give the same answer",
   const int seed = GENERATE(range(0, 60));
   CAPTURE(seed);
   Rng rng(static_cast<std::uint64_t>(seed) + 600000u);
-  const qptest::RandomQpOptions o = drawOptions(rng, seed, 30, 20, 3.0);
+  qptest::RandomQpOptions o = drawOptions(rng, seed, 30, 20, 3.0);
+  if (seed % 2 == 1) o.blocks = 3;
   const QpData<double> qp = qptest::randomFeasibleQp(rng, o);
   CAPTURE(qp.n(), qp.m());
   // Eigen's triangular solve binds a null reference on an empty right-hand

@@ -11,6 +11,7 @@
 
 #include <Eigen/Core>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -50,7 +51,10 @@ namespace mpc {
 /// one n×n mat-vec and a pass over the constraints).
 ///
 /// Cost per solve: O(n²) for x₀, O(n²) for each general row that enters W,
-/// O(q·n + m·n + q²) per active-set change with q active constraints.
+/// O(q·n + m·n + q²) per active-set change with q active constraints. When H
+/// is block diagonal up to a reordering of the variables (the MPC's H with
+/// per-axis weights splits into x, y and z), the two O(n²) products cost
+/// Σ (block size)² instead: a third of n² for three equal blocks.
 /// After construction nothing allocates and nothing throws.
 ///
 /// \tparam Scalar    float or double.
@@ -155,13 +159,18 @@ class QpSolver {
 
   bool isEquality(int c) const;
   Scalar activeValue(int c, int sign) const;  // b: the bound held by side `sign`
+  void findBlocks();                          // the block-diagonal structure of H
+  template <typename DerivedV, typename DerivedOut>
+  void multiplyInverse(const Eigen::MatrixBase<DerivedV>& v,
+                       const Eigen::MatrixBase<DerivedOut>& out) const;  // out = H⁻¹v
   void ensureDirection(int c);                // H⁻¹a for a general row, once per solve
   Scalar gram(int c1, int c2) const;          // a₁ᵀ H⁻¹ a₂ without signs
   Scalar normalValue(int c, const Vector& x) const;  // aᵀx
   void gramColumn(int c, int sign, WorkVector& column, Scalar& diagonal) const;
   void gramColumnAt(int position, WorkVector& column, Scalar& diagonal) const;
   bool tryAdd(int c, int sign, Scalar multiplier);
-  bool refactor();
+  void refactor();
+  bool refactorIfStale();
   void removeAt(int position);
   void primalFromMultipliers();
   bool mostViolated(int& constraint, int& sign);
@@ -172,12 +181,18 @@ class QpSolver {
   bool hessian_ready_ = false;
   bool warm_pending_ = false;
   int iteration_limit_ = 0;  ///< settings.max_iterations, or the automatic cap
+  int updates_since_rebuild_ = 0;  ///< factor updates since it was last built afresh
 
   // Cache: depends on H only.
   HessianMatrix hessian_;  ///< n×n, H as given (lower triangle used)
   HessianMatrix hinv_;     ///< n×n, H⁻¹; bound–bound Gram entries are its entries
   HessianMatrix factor_;   ///< n×n, Cholesky factor L (lower triangle), set-up scratch
-  HessianMatrix work_;     ///< n×n, L⁻¹, set-up scratch
+  /// n×n: set-up scratch (L⁻¹), then H⁻¹ with the variables reordered block
+  /// by block (order_), so that H⁻¹v costs Σ (block size)² instead of n².
+  HessianMatrix inverse_by_block_;
+  IndexVector order_;      ///< n, variables grouped by block, ascending within each
+  IndexVector block_end_;  ///< one past each block's last position in order_
+  int num_blocks_ = 1;
 
   // Problem data of the current solve.
   Vector f_, lb_, ub_;                           ///< n each
@@ -189,6 +204,7 @@ class QpSolver {
 
   // Workspace.
   Vector x_unc_;               ///< n, unconstrained minimiser −H⁻¹f
+  mutable Vector gathered_, product_;  ///< n each, scratch of multiplyInverse()
   Vector x_;                   ///< n, current primal iterate
   RowVector row_value_;        ///< m, A x
   IndexVector ws_constraint_;  ///< q, constraint number at each working-set position

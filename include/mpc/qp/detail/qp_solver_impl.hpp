@@ -25,8 +25,12 @@ QpSolver<Scalar, NumVars, MaxRows>::QpSolver(int num_vars, int max_rows)
   detail::allocate(hessian_, n, n);
   detail::allocate(hinv_, n, n);
   detail::allocate(factor_, n, n);
-  detail::allocate(work_, n, n);
-  for (auto* v : {&f_, &lb_, &ub_, &x_unc_, &x_, &bound_mult_}) detail::allocate(*v, n, 1);
+  detail::allocate(inverse_by_block_, n, n);
+  detail::allocate(order_, n, 1);
+  detail::allocate(block_end_, n, 1);
+  for (auto* v : {&f_, &lb_, &ub_, &x_unc_, &gathered_, &product_, &x_, &bound_mult_}) {
+    detail::allocate(*v, n, 1);
+  }
   detail::allocate(at_, n, m);
   detail::allocate(hinv_at_, n, m);
   for (auto* v : {&la_, &ua_, &row_norm_, &row_value_, &row_mult_}) detail::allocate(*v, m, 1);
@@ -58,7 +62,7 @@ QpStatus QpSolver<Scalar, NumVars, MaxRows>::setHessian(
   if (!(scale > Scalar(0))) return QpStatus::NotPositiveDefinite;
   factor_ = hessian_;
   if (!detail::choleskyInPlace(factor_)) return QpStatus::NotPositiveDefinite;
-  detail::choleskyInverse(factor_, hinv_, work_);
+  detail::choleskyInverse(factor_, hinv_, inverse_by_block_);
   // 1-norm condition number ‖H‖₁‖H⁻¹‖₁: beyond the limit, a Cholesky that
   // "succeeded" on a singular matrix would give answers with no valid digits.
   Scalar norm_h = Scalar(0);
@@ -70,8 +74,68 @@ QpStatus QpSolver<Scalar, NumVars, MaxRows>::setHessian(
   if (!(norm_h * norm_hinv <= settings.max_condition) || !hinv_.allFinite()) {
     return QpStatus::NotPositiveDefinite;
   }
+  findBlocks();
   hessian_ready_ = true;
   return QpStatus::Optimal;
+}
+
+// Variables joined by a non-zero of H, directly or through a chain, form a
+// block; H, and so H⁻¹, is block diagonal in that grouping (the Cholesky
+// factor and its inverse keep the exact zeros between blocks). Found by a
+// breadth-first search over the sparsity pattern, with order_ as the queue.
+template <typename Scalar, int NumVars, int MaxRows>
+void QpSolver<Scalar, NumVars, MaxRows>::findBlocks() {
+  IndexVector& block_of = ws_constraint_;  // scratch: every solve rewrites it
+  block_of.setConstant(-1);
+  int filled = 0;
+  num_blocks_ = 0;
+  for (int seed = 0; seed < n_; ++seed) {
+    if (block_of(seed) >= 0) continue;
+    const int start = filled;
+    block_of(seed) = num_blocks_;
+    order_(filled++) = seed;
+    for (int head = start; head < filled; ++head) {
+      const int i = order_(head);
+      for (int j = 0; j < n_; ++j) {
+        if (block_of(j) < 0 && hessian_(i, j) != Scalar(0)) {
+          block_of(j) = num_blocks_;
+          order_(filled++) = j;
+        }
+      }
+    }
+    std::sort(order_.data() + start, order_.data() + filled);
+    block_end_(num_blocks_++) = filled;
+  }
+  for (int p = 0; p < n_; ++p) {
+    for (int r = 0; r < n_; ++r) inverse_by_block_(r, p) = hinv_(order_(r), order_(p));
+  }
+}
+
+// out = H⁻¹v, block by block when H has more than one block. `out` is taken
+// as a const reference so that a column block can be passed (Eigen's idiom for
+// writable expression arguments); it must not alias v.
+template <typename Scalar, int NumVars, int MaxRows>
+template <typename DerivedV, typename DerivedOut>
+void QpSolver<Scalar, NumVars, MaxRows>::multiplyInverse(
+    const Eigen::MatrixBase<DerivedV>& v, const Eigen::MatrixBase<DerivedOut>& out_) const {
+  auto& out = const_cast<Eigen::MatrixBase<DerivedOut>&>(out_);
+  if (num_blocks_ == 1) {
+    out.noalias() = hinv_ * v;
+    return;
+  }
+  for (int p = 0; p < n_; ++p) gathered_(p) = v(order_(p));
+  int start = 0;
+  for (int b = 0; b < num_blocks_; ++b) {
+    const int size = block_end_(b) - start;
+    if (size == 1) {
+      product_(start) = inverse_by_block_(start, start) * gathered_(start);
+    } else {
+      product_.segment(start, size).noalias() =
+          inverse_by_block_.block(start, start, size, size) * gathered_.segment(start, size);
+    }
+    start += size;
+  }
+  for (int p = 0; p < n_; ++p) out(order_(p)) = product_(p);
 }
 
 template <typename Scalar, int NumVars, int MaxRows>
@@ -195,7 +259,7 @@ void QpSolver<Scalar, NumVars, MaxRows>::ensureDirection(int c) {
   if (c < n_) return;  // a bound's H⁻¹e_i is a column of H⁻¹
   const int k = c - n_;
   if (have_direction_(k)) return;
-  hinv_at_.col(k).noalias() = hinv_ * at_.col(k);
+  multiplyInverse(at_.col(k), hinv_at_.col(k));
   have_direction_(k) = 1;
 }
 
@@ -245,6 +309,7 @@ bool QpSolver<Scalar, NumVars, MaxRows>::tryAdd(int c, int sign, Scalar multipli
   const Scalar pivot = ldl_.tryAppend(column_, diagonal);
   if (!(pivot > settings.pivot_tolerance * diagonal) || !(diagonal > Scalar(0))) return false;
   ldl_.commit();
+  ++updates_since_rebuild_;
   ws_constraint_(q) = c;
   ws_sign_(q) = static_cast<signed char>(sign);
   lambda_star_(q) = multiplier;
@@ -262,6 +327,7 @@ void QpSolver<Scalar, NumVars, MaxRows>::removeAt(int position) {
     lambda_star_(i - 1) = lambda_star_(i);
   }
   ldl_.remove(position);
+  ++updates_since_rebuild_;
 }
 
 // x = x₀ − H⁻¹ Σ λ*_i s_i a_i: the primal point of the current multipliers.
@@ -317,9 +383,8 @@ bool QpSolver<Scalar, NumVars, MaxRows>::mostViolated(int& constraint, int& sign
 }
 
 // Rebuilds the LDLᵀ factor of the working set from fresh Gram entries.
-// Returns true (so that it can sit in a condition that then retries an add).
 template <typename Scalar, int NumVars, int MaxRows>
-bool QpSolver<Scalar, NumVars, MaxRows>::refactor() {
+void QpSolver<Scalar, NumVars, MaxRows>::refactor() {
   const int q = ldl_.size();
   ldl_.clear();
   for (int i = 0; i < q; ++i) {
@@ -328,14 +393,28 @@ bool QpSolver<Scalar, NumVars, MaxRows>::refactor() {
     ldl_.tryAppend(column_, diagonal);
     ldl_.commit();
   }
+  updates_since_rebuild_ = 0;
+}
+
+// Rebuilds the factor unless nothing changed since the last rebuild (then a
+// second rebuild would refuse the same candidate again). Rebuilding less often
+// (say, once per q updates) is cheaper on degenerate soft QPs with a hundred
+// active constraints, but then a stale factor wrongly calls a constraint
+// dependent: Maros–Meszaros QPCSTAIR ends with a wrong-signed multiplier.
+// Returns whether it rebuilt, so that the caller retries only then.
+template <typename Scalar, int NumVars, int MaxRows>
+bool QpSolver<Scalar, NumVars, MaxRows>::refactorIfStale() {
+  if (updates_since_rebuild_ == 0) return false;
+  refactor();
   return true;
 }
 
 template <typename Scalar, int NumVars, int MaxRows>
 QpStatus QpSolver<Scalar, NumVars, MaxRows>::run(bool directions_given) {
-  x_unc_.noalias() = hinv_ * f_;
+  multiplyInverse(f_, x_unc_);
   x_unc_ = -x_unc_;
   ldl_.clear();
+  updates_since_rebuild_ = 0;
   active_.setZero();
   have_direction_.head(m_).setConstant(directions_given ? 1 : 0);
 
@@ -391,7 +470,7 @@ QpStatus QpSolver<Scalar, NumVars, MaxRows>::run(bool directions_given) {
     if (++info_.iterations > iteration_limit_) return QpStatus::IterationLimit;
     // A pivot that looks dependent may be rounding accumulated over many
     // updates of the factor: rebuild it once from the Gram entries and retry.
-    if (tryAdd(c, sign, Scalar(0)) || (refactor() && tryAdd(c, sign, Scalar(0)))) continue;
+    if (tryAdd(c, sign, Scalar(0)) || (refactorIfStale() && tryAdd(c, sign, Scalar(0)))) continue;
 
     // 4. c depends on W: n_c = Σ p_i n_i. Raising λ_c by t while lowering λ_W
     //    by t·p keeps x and improves the dual by t times c's violation, so
