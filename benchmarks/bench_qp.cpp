@@ -1,6 +1,7 @@
-// The step QP of the paper (3N variables, ±1 bounds, 0–3 obstacle rows) as
-// the planner builds it along the obstacle run, solved by the bundled solver
-// cold and warm for N = 10, 20, 40, 80; and the floor: the unconstrained
+// The step QP of the paper (3N variables, ±1 bounds, 0–3 obstacle rows at
+// N = 20) as the planner builds it along the obstacle run, solved by the
+// bundled solver cold and warm for N = 10, 20, 40, 80; the same run without
+// the obstacle (TrackingQp: bounds only); and the floor: the unconstrained
 // minimiser with the same prefactored H, so the solver's overhead shows as a
 // ratio.
 #include "bench_common.hpp"
@@ -15,24 +16,21 @@ namespace {
 
 using mpc::bench::RecordedRun;
 
-using mpc::ObstacleRowPolicy;
-
-template <int N, ObstacleRowPolicy Policy = ObstacleRowPolicy::FirstCollision>
+template <int N, int Obstacles>
 const RecordedRun& run() {
-  static const RecordedRun recorded = mpc::bench::recordRun<N>(1, Policy);
+  static const RecordedRun recorded = mpc::bench::recordRun<N>(Obstacles);
   return recorded;
 }
 
 // Solves the recorded QPs in order, one per iteration; warm starts from the
 // previous bound set moved one stage (3 bounds) forward, as the planner does
 // (rows are not guessed: the recording does not say which row is which).
-// FirstCollision is the paper's QP (0–3 rows at N = 20, a few more at long
-// horizons after refinement); EveryCollision, the planner's default, adds a
-// row per colliding sample, so its row count grows with N.
-template <int N, bool Warm, ObstacleRowPolicy Policy>
+// With the planner's default row policy (a row per colliding sample) the
+// obstacle run's row count grows with N: mean_rows says how many.
+template <int N, bool Warm, int Obstacles = 1>
 void BM_PaperQp(benchmark::State& state) {
   constexpr int n = 3 * N;
-  const RecordedRun& rec = run<N, Policy>();
+  const RecordedRun& rec = run<N, Obstacles>();
   auto solver = std::make_unique<mpc::QpSolver<double, n, n>>();
   solver->settings.compute_residuals = false;
   solver->setHessian(rec.hessian);
@@ -70,7 +68,7 @@ void BM_PaperQp(benchmark::State& state) {
 template <int N>
 void BM_UnconstrainedFloor(benchmark::State& state) {
   constexpr int n = 3 * N;
-  const RecordedRun& rec = run<N>();
+  const RecordedRun& rec = run<N, 1>();
   using Matrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic>;
   const Matrix l_inv = rec.hessian.llt().matrixL().solve(Matrix::Identity(n, n));
   Eigen::VectorXd y(n), x(n);
@@ -86,30 +84,18 @@ void BM_UnconstrainedFloor(benchmark::State& state) {
 
 }  // namespace
 
-BENCHMARK_TEMPLATE(BM_PaperQp, 10, false, ObstacleRowPolicy::FirstCollision)
-    ->Name("PaperQp/N10/cold");
-BENCHMARK_TEMPLATE(BM_PaperQp, 10, true, ObstacleRowPolicy::FirstCollision)
-    ->Name("PaperQp/N10/warm");
-BENCHMARK_TEMPLATE(BM_PaperQp, 20, false, ObstacleRowPolicy::FirstCollision)
-    ->Name("PaperQp/N20/cold");
-BENCHMARK_TEMPLATE(BM_PaperQp, 20, true, ObstacleRowPolicy::FirstCollision)
-    ->Name("PaperQp/N20/warm");
-BENCHMARK_TEMPLATE(BM_PaperQp, 40, false, ObstacleRowPolicy::FirstCollision)
-    ->Name("PaperQp/N40/cold");
-BENCHMARK_TEMPLATE(BM_PaperQp, 40, true, ObstacleRowPolicy::FirstCollision)
-    ->Name("PaperQp/N40/warm");
-BENCHMARK_TEMPLATE(BM_PaperQp, 80, false, ObstacleRowPolicy::FirstCollision)
-    ->Name("PaperQp/N80/cold");
-BENCHMARK_TEMPLATE(BM_PaperQp, 80, true, ObstacleRowPolicy::FirstCollision)
-    ->Name("PaperQp/N80/warm");
-BENCHMARK_TEMPLATE(BM_PaperQp, 10, true, ObstacleRowPolicy::EveryCollision)
-    ->Name("DefaultPolicyQp/N10/warm");
-BENCHMARK_TEMPLATE(BM_PaperQp, 20, true, ObstacleRowPolicy::EveryCollision)
-    ->Name("DefaultPolicyQp/N20/warm");
-BENCHMARK_TEMPLATE(BM_PaperQp, 40, true, ObstacleRowPolicy::EveryCollision)
-    ->Name("DefaultPolicyQp/N40/warm");
-BENCHMARK_TEMPLATE(BM_PaperQp, 80, true, ObstacleRowPolicy::EveryCollision)
-    ->Name("DefaultPolicyQp/N80/warm");
+BENCHMARK_TEMPLATE(BM_PaperQp, 10, false)->Name("PaperQp/N10/cold");
+BENCHMARK_TEMPLATE(BM_PaperQp, 10, true)->Name("PaperQp/N10/warm");
+BENCHMARK_TEMPLATE(BM_PaperQp, 20, false)->Name("PaperQp/N20/cold");
+BENCHMARK_TEMPLATE(BM_PaperQp, 20, true)->Name("PaperQp/N20/warm");
+BENCHMARK_TEMPLATE(BM_PaperQp, 40, false)->Name("PaperQp/N40/cold");
+BENCHMARK_TEMPLATE(BM_PaperQp, 40, true)->Name("PaperQp/N40/warm");
+BENCHMARK_TEMPLATE(BM_PaperQp, 80, false)->Name("PaperQp/N80/cold");
+BENCHMARK_TEMPLATE(BM_PaperQp, 80, true)->Name("PaperQp/N80/warm");
+BENCHMARK_TEMPLATE(BM_PaperQp, 10, false, 0)->Name("TrackingQp/N10/cold");
+BENCHMARK_TEMPLATE(BM_PaperQp, 20, false, 0)->Name("TrackingQp/N20/cold");
+BENCHMARK_TEMPLATE(BM_PaperQp, 40, false, 0)->Name("TrackingQp/N40/cold");
+BENCHMARK_TEMPLATE(BM_PaperQp, 80, false, 0)->Name("TrackingQp/N80/cold");
 BENCHMARK_TEMPLATE(BM_UnconstrainedFloor, 10)->Name("UnconstrainedFloor/N10");
 BENCHMARK_TEMPLATE(BM_UnconstrainedFloor, 20)->Name("UnconstrainedFloor/N20");
 BENCHMARK_TEMPLATE(BM_UnconstrainedFloor, 40)->Name("UnconstrainedFloor/N40");
