@@ -83,6 +83,7 @@ struct StepRecord {
   double aps_error = 0.0;
   bool aps_reset = false;
   bool fed_measured = true;
+  bool fed_near_obstacle = false;  ///< APS overridden: measurement fed near a sphere
   int obstacle_rows = 0;
   double obstacle_distance = 0.0;  ///< min over obstacles of ‖p(kh) − O‖ (inf if none)
   int qp_iterations = 0;

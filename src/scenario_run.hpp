@@ -87,6 +87,7 @@ RunResult runWithHorizon(const Scenario& scenario, const RunOptions& options,
     rec.aps_error = result.smoothing.error;
     rec.aps_reset = result.smoothing.reset;
     rec.fed_measured = result.smoothing.fed_measured;
+    rec.fed_near_obstacle = result.smoothing.near_obstacle;
     rec.obstacle_rows = result.num_rows;
     rec.qp_iterations = result.qp.iterations;
     rec.qp_solves = result.qp_solves;

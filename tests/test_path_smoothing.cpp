@@ -11,6 +11,7 @@
 
 #include <cmath>
 #include <random>
+#include <vector>
 
 using plantest::Vector3;
 using plantest::Vector6;
@@ -196,4 +197,36 @@ TEST_CASE("path smoothing: the planner's error is ‖ȳ[k] − ŷ[1|k−1]‖ of
     CHECK(fed_prediction == 0);
     CHECK(resets == 0);
   }
+}
+
+TEST_CASE("path smoothing: near a sphere the planner feeds the measurement", "[aps][planner][obstacles]") {
+  // At rest at the origin, reference there, a sphere of radius 0.25 whose
+  // centre is placed so that the measured position is just inside or just
+  // outside radius + activation_margin (0.30 m; at rest no travel is added).
+  // The APS error (0.01 m) stays far below ē, so only the override can make
+  // the planner feed the measurement.
+  const bool override_on = GENERATE(true, false);
+  const double gap = GENERATE(-1e-3, 1e-3);  // distance beyond the activation distance
+  INFO("override " << override_on << ", gap " << gap);
+  mpc::PlannerConfig<double> config;
+  config.aps_measured_near_obstacles = override_on;
+  auto planner = std::make_unique<mpc::Planner<kN>>(config);
+  const Eigen::Matrix<double, 3, kN> origin = Eigen::Matrix<double, 3, kN>::Zero();
+  REQUIRE(planner->step(State::Zero(), origin) == mpc::PlannerStatus::Success);
+  REQUIRE(planner->result().predicted_states.col(0).isZero(0.0));
+
+  const State measured = state(0.01, 0, 0);
+  mpc::Obstacle<double> sphere;
+  sphere.radius = 0.25;
+  sphere.centre = Vector3(0.01 + sphere.radius + config.activation_margin + gap, 0, 0);
+  REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<double>>{sphere}) ==
+          mpc::PlannerStatus::Success);
+  planner->step(measured, origin);
+  const auto& s = planner->result().smoothing;
+  CHECK_FALSE(s.reset);
+  CHECK(s.error == Approx(0.01).margin(1e-15));
+  const bool expect_measured = override_on && gap < 0;
+  CHECK(s.fed_measured == expect_measured);
+  CHECK(s.near_obstacle == expect_measured);
+  CHECK(s.fed_state == (expect_measured ? measured : State::Zero()));
 }

@@ -100,7 +100,8 @@ std::string describe(const RunResult& run) {
 }
 
 // APS resets exactly where the recorded error reaches ē (never on step 0),
-// CPS never resets and always plans from the measurement.
+// CPS never resets and always plans from the measurement. Near a sphere APS
+// feeds the measurement without a reset (aps_measured_near_obstacles).
 void checkResets(const RunResult& run) {
   INFO(run.label);
   int resets = 0;
@@ -109,7 +110,8 @@ void checkResets(const RunResult& run) {
     if (run.smoothing == mpc::SmoothingMode::Asynchronous) {
       CHECK(s.aps_reset == (s.aps_error >= kThreshold && s.step > 0));
       // Measured exactly when reset or on the first step; else the prediction.
-      CHECK(s.fed_measured == (s.aps_reset || s.step == 0));
+      CHECK(s.fed_measured == (s.aps_reset || s.step == 0 || s.fed_near_obstacle));
+      CHECK_FALSE((s.aps_reset && s.fed_near_obstacle));
     } else {
       CHECK_FALSE(s.aps_reset);
       CHECK(s.fed_measured);

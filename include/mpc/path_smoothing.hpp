@@ -22,6 +22,9 @@ struct SmoothingDecision {
   Scalar error = Scalar(0);  ///< e[k] = ‖ȳ[k] − ŷ[1|k−1]‖ (eq. 20), 0 on the first step
   bool fed_measured = true;  ///< x̄[0|k] is the measurement (else the prediction)
   bool reset = false;        ///< APS switched to the measurement because e[k] ≥ ē
+  /// The planner overrode APS and fed the measurement because the measured
+  /// position is near a safety sphere (PlannerConfig::aps_measured_near_obstacles).
+  bool near_obstacle = false;
 };
 
 /// Chooses the state given to the MPC (eq. 21):

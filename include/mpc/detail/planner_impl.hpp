@@ -223,16 +223,26 @@ PlannerStatus Planner<N, Scalar, MaxObstacles>::step(
     return refused;
   }
 
-  // APS (eq. 20–21) picks the state to plan from.
-  result_.smoothing = smoother_.select(measured);
-  const StateVector x0 = result_.smoothing.fed_state;
-  fillGradient(x0);
-
   bool inside = false;
+  bool near = false;
   for (int o = 0; o < num_obstacles_; ++o) {
     const auto& ob = obstacles_[static_cast<std::size_t>(o)];
-    inside = inside || (measured.template head<3>() - ob.centre).norm() < ob.radius;
+    const Scalar distance = (measured.template head<3>() - ob.centre).norm();
+    inside = inside || distance < ob.radius;
+    // Near: within the activation distance, or one step's travel of it.
+    near = near || distance < ob.radius + config_.activation_margin +
+                                  measured.template tail<3>().norm() * config_.sampling_time;
   }
+
+  // APS (eq. 20–21) picks the state to plan from; near a sphere, the truth.
+  result_.smoothing = smoother_.select(measured);
+  if (near && config_.aps_measured_near_obstacles && !result_.smoothing.fed_measured) {
+    result_.smoothing.fed_state = measured;
+    result_.smoothing.fed_measured = true;
+    result_.smoothing.near_obstacle = true;
+  }
+  const StateVector x0 = result_.smoothing.fed_state;
+  fillGradient(x0);
 
   linearisationPoints(x0);
   collectRows(x0);
