@@ -134,9 +134,10 @@ struct PlannerConfig {
   Scalar aps_threshold = Scalar(0.3);  ///< ē, m
   /// Beyond the paper: APS plans from the measurement, not its own prediction,
   /// while the measured position is within radius + activation_margin (plus
-  /// one step's travel at the measured speed) of a sphere. Eq. 21 alone lets a disturbance carry the vehicle into a sphere
-  /// before the error reaches ē, the plan still starting outside it; near an
-  /// obstacle the plan must start where the vehicle is. false: eq. 21 exactly.
+  /// one step's travel at the measured speed) of a sphere. Eq. 21 alone lets
+  /// a disturbance carry the vehicle into a sphere before the error reaches
+  /// ē, the plan still starting outside it; near an obstacle the plan must
+  /// start where the vehicle is. false: eq. 21 exactly.
   bool aps_measured_near_obstacles = true;
   // -- fallbacks
   Scalar slack_penalty = Scalar(1e4);  ///< linear price of the obstacle slack (exact penalty)
