@@ -4,6 +4,7 @@
 #                 Benchmark) that replays recorded QP sequences (*.qpseq)
 #   bench_<name>  every benchmarks/bench_*.cpp, one Google Benchmark
 #                 executable each (the file provides BENCHMARK_MAIN())
+#   record_run.cpp  the step-QP recordings bench_qp replays (a library)
 #
 # Targets exist only for the files that exist, so a missing file never
 # breaks the build. All see MPC_TEST_DATA_DIR (tests/data) for input data.
@@ -33,4 +34,13 @@ if(MPC_BENCH_SOURCES)
     target_link_libraries(${name} PRIVATE benchmark::benchmark)
     mpc_benchmark_common(${name})
   endforeach()
+  # The QP recordings (record_run.cpp) are data, not timed code: -O1 there
+  # saves a minute of compile time over -O3.
+  if(TARGET bench_qp)
+    add_library(mpc_bench_record STATIC record_run.cpp)
+    target_link_libraries(mpc_bench_record PRIVATE benchmark::benchmark)
+    mpc_benchmark_common(mpc_bench_record)
+    target_compile_options(mpc_bench_record PRIVATE $<$<CONFIG:Release>:-O1>)
+    target_link_libraries(bench_qp PRIVATE mpc_bench_record)
+  endif()
 endif()

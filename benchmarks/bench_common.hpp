@@ -45,33 +45,12 @@ inline std::vector<Obstacle<double>> obstacleSet(int count) {
   return set;
 }
 
-/// Runs the closed loop (linear plant) and records every step's hard QP.
-template <int N>
-RecordedRun recordRun(int obstacles, ObstacleRowPolicy policy = ObstacleRowPolicy::EveryCollision,
-                      int steps = 100) {
-  PlannerConfig<double> config;
-  config.row_policy = policy;
-  auto planner = std::make_unique<Planner<N>>(config);
-  planner->setObstacles(obstacleSet(obstacles));
-  RecordedRun run;
-  State<double> x;
-  x << 0, 0, 0.2, 0, 0, 0;
-  Eigen::Matrix<double, 3, N> reference;
-  const Lemniscate<double> path;
-  for (int k = 0; k < steps; ++k) {
-    sampleHorizon(path, 0.2 * k, 0.2, reference);
-    planner->step(x, reference);
-    const QpView<double> qp = planner->lastQp();
-    if (k == 0) {
-      run.hessian = qp.hessian;
-      run.lower = qp.lower;
-      run.upper = qp.upper;
-    }
-    run.qps.push_back(RecordedQp{qp.gradient, qp.rows, qp.row_lower, qp.row_upper});
-    x = stepModel<double>(x, planner->result().command, 0.2);
-  }
-  return run;
-}
+/// Runs the paper's obstacle run (linear plant, 100 steps by default) with
+/// Planner<horizon> (10, 20, 40 or 80) and `obstacles` spheres, and records
+/// every step's hard QP. Defined in record_run.cpp, compiled once at -O1:
+/// four planner instantiations at -O3 only to record data cost a minute of
+/// build time.
+RecordedRun recordRun(int horizon, int obstacles, int steps = 100);
 
 /// Sets median, p99 and max counters (µs) from per-call samples.
 inline void reportPercentiles(benchmark::State& state, std::vector<double> samples_us) {

@@ -18,7 +18,7 @@ using mpc::bench::RecordedRun;
 
 template <int N, int Obstacles>
 const RecordedRun& run() {
-  static const RecordedRun recorded = mpc::bench::recordRun<N>(Obstacles);
+  static const RecordedRun recorded = mpc::bench::recordRun(N, Obstacles);
   return recorded;
 }
 

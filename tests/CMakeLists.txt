@@ -19,12 +19,22 @@ file(GLOB MPC_TEST_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/test_*
 file(GLOB MPC_ALLOC_TEST_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/alloc_*.cpp")
 
 set(MPC_TEST_TIMEOUT 600 CACHE STRING "Timeout in seconds of each test")
+# The allocation tests prove a property of the optimised build; the sanitizer
+# preset turns them off (the code paths they drive run in mpc_tests there).
+option(MPC_BUILD_ALLOC_TESTS "Build mpc_alloc_tests (tests/alloc_*.cpp)" ON)
+if(NOT MPC_BUILD_ALLOC_TESTS)
+  set(MPC_ALLOC_TEST_SOURCES "")
+endif()
 
 # Catch2's main does not include Eigen, so one object serves both binaries.
 if(MPC_TEST_SOURCES OR MPC_ALLOC_TEST_SOURCES)
   add_library(mpc_catch_main OBJECT main.cpp)
   target_link_libraries(mpc_catch_main PRIVATE Catch2::Catch2)
   mpc_set_warnings(mpc_catch_main)
+  # Catch2's runner is not code under test: unoptimised and uninstrumented it
+  # compiles in 17 s instead of 67 s under ASan + UBSan (the sanitizer
+  # runtimes still come with the link line).
+  target_compile_options(mpc_catch_main PRIVATE -O0 -fno-sanitize=all)
 endif()
 
 function(mpc_add_test_executable name sim_target prefix)

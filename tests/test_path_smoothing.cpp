@@ -64,6 +64,19 @@ TEST_CASE("path smoothing: PathSmoother follows eq. 20–21", "[aps]") {
     CHECK_FALSE(small.fed_measured);
   }
 
+  SECTION("near an obstacle: the measurement below ē, not a reset; above ē a reset") {
+    const State measured = state(0.01, 0, 0, 1, 1, 1);
+    const auto d = aps.select(measured, true);
+    CHECK(d.fed_measured);
+    CHECK(d.near_obstacle);
+    CHECK_FALSE(d.reset);
+    CHECK(d.fed_state == measured);
+    const auto far = aps.select(state(0.3, 0, 0), true);
+    CHECK(far.reset);
+    CHECK_FALSE(far.near_obstacle);
+    CHECK_FALSE(aps.select(measured, false).near_obstacle);
+  }
+
   SECTION("reset(): the next selection uses the measurement again") {
     REQUIRE_FALSE(aps.select(state(0.01, 0, 0)).fed_measured);
     aps.reset();

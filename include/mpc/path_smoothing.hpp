@@ -22,8 +22,8 @@ struct SmoothingDecision {
   Scalar error = Scalar(0);  ///< e[k] = ‖ȳ[k] − ŷ[1|k−1]‖ (eq. 20), 0 on the first step
   bool fed_measured = true;  ///< x̄[0|k] is the measurement (else the prediction)
   bool reset = false;        ///< APS switched to the measurement because e[k] ≥ ē
-  /// The planner overrode APS and fed the measurement because the measured
-  /// position is near a safety sphere (PlannerConfig::aps_measured_near_obstacles).
+  /// APS fed the measurement although e[k] < ē, because the vehicle is near a
+  /// safety sphere (the planner's PlannerConfig::aps_measured_near_obstacles).
   bool near_obstacle = false;
 };
 
@@ -43,7 +43,10 @@ class PathSmoother {
   PathSmoother(Scalar threshold, SmoothingMode mode) : threshold_(threshold), mode_(mode) {}
 
   /// Decides for this step. `measured` must be finite (the planner checks).
-  SmoothingDecision<Scalar> select(const State<Scalar>& measured) const {
+  /// `near_obstacle`: feed the measurement even when e[k] < ē (beyond the
+  /// paper: near a sphere the plan must start where the vehicle is).
+  SmoothingDecision<Scalar> select(const State<Scalar>& measured,
+                                   bool near_obstacle = false) const {
     SmoothingDecision<Scalar> decision;
     decision.fed_state = measured;
     if (!has_prediction_) return decision;  // first step: nothing to compare with
@@ -51,6 +54,8 @@ class PathSmoother {
     if (mode_ == SmoothingMode::Continuous) return decision;
     if (decision.error >= threshold_) {
       decision.reset = true;
+    } else if (near_obstacle) {
+      decision.near_obstacle = true;
     } else {
       decision.fed_state = prediction_;
       decision.fed_measured = false;

@@ -223,24 +223,20 @@ PlannerStatus Planner<N, Scalar, MaxObstacles>::step(
     return refused;
   }
 
+  // Near a sphere: within the activation distance, or one step's travel of it.
   bool inside = false;
   bool near = false;
+  const Scalar reach = config_.activation_margin +
+                       measured.template tail<3>().norm() * config_.sampling_time;
   for (int o = 0; o < num_obstacles_; ++o) {
     const auto& ob = obstacles_[static_cast<std::size_t>(o)];
     const Scalar distance = (measured.template head<3>() - ob.centre).norm();
     inside = inside || distance < ob.radius;
-    // Near: within the activation distance, or one step's travel of it.
-    near = near || distance < ob.radius + config_.activation_margin +
-                                  measured.template tail<3>().norm() * config_.sampling_time;
+    near = near || distance < ob.radius + reach;
   }
 
   // APS (eq. 20–21) picks the state to plan from; near a sphere, the truth.
-  result_.smoothing = smoother_.select(measured);
-  if (near && config_.aps_measured_near_obstacles && !result_.smoothing.fed_measured) {
-    result_.smoothing.fed_state = measured;
-    result_.smoothing.fed_measured = true;
-    result_.smoothing.near_obstacle = true;
-  }
+  result_.smoothing = smoother_.select(measured, near && config_.aps_measured_near_obstacles);
   const StateVector x0 = result_.smoothing.fed_state;
   fillGradient(x0);
 
