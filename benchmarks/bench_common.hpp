@@ -18,6 +18,8 @@ struct RecordedQp {
   Eigen::VectorXd gradient;
   Eigen::MatrixXd rows;
   Eigen::VectorXd row_lower, row_upper;
+  Eigen::MatrixXd row_directions;            ///< H⁻¹ rowsᵀ, as the planner passes them
+  std::vector<ObstacleRowInfo> row_origins;  ///< which sphere and sample made each row
 };
 
 /// The QPs of the paper's obstacle run (DESIGN.md §5) with horizon N, and its H.

@@ -23,7 +23,10 @@ RecordedRun recordWith(int obstacles, int steps) {
       run.lower = qp.lower;
       run.upper = qp.upper;
     }
-    run.qps.push_back(RecordedQp{qp.gradient, qp.rows, qp.row_lower, qp.row_upper});
+    const auto& rows = planner->result().rows;
+    run.qps.push_back(RecordedQp{qp.gradient, qp.rows, qp.row_lower, qp.row_upper,
+                                 qp.row_directions,
+                                 {rows.begin(), rows.begin() + qp.rows.rows()}});
     x = stepModel<double>(x, planner->result().command, 0.2);
   }
   return run;

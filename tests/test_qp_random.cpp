@@ -304,6 +304,16 @@ TEST_CASE("QP random: fixed-size and dynamic solvers agree", "[qp][random][fixed
   }
 }
 
+// H⁻¹Aᵀ, the caller-supplied row directions. Eigen's triangular solve binds a
+// null reference on an empty right-hand side (UBSan), so a problem without
+// rows gets an empty n×0 matrix.
+namespace {
+Eigen::MatrixXd rowDirections(const QpData<double>& qp) {
+  if (qp.m() == 0) return Eigen::MatrixXd(qp.n(), 0);
+  return qp.H.llt().solve(qp.A.transpose());
+}
+}  // namespace
+
 TEST_CASE("QP random: caller-supplied row directions give the same answer",
           "[qp][random][directions]") {
   // qp_solver.hpp: solve(..., row_directions = H⁻¹Aᵀ) returns "the same result
@@ -315,11 +325,7 @@ TEST_CASE("QP random: caller-supplied row directions give the same answer",
   if (seed % 2 == 1) o.blocks = 3;
   const QpData<double> qp = qptest::randomFeasibleQp(rng, o);
   CAPTURE(qp.n(), qp.m());
-  // Eigen's triangular solve binds a null reference on an empty right-hand
-  // side (UBSan), so a problem without rows gets an empty n×0 matrix.
-  const Eigen::MatrixXd directions = qp.m() > 0
-                                         ? Eigen::MatrixXd(qp.H.llt().solve(qp.A.transpose()))
-                                         : Eigen::MatrixXd(qp.n(), 0);
+  const Eigen::MatrixXd directions = rowDirections(qp);
 
   mpc::QpSolver<double> plain(qp.n(), qp.m());
   mpc::QpSolver<double> given(qp.n(), qp.m());
@@ -330,4 +336,59 @@ TEST_CASE("QP random: caller-supplied row directions give the same answer",
   CHECK(relativeDistance(given.solution(), plain.solution()) <= 1e-10);
   qptest::checkKkt(qptest::kktResiduals(qp, qptest::readOutput(given, QpStatus::Optimal, qp.m())),
                    1e-8);
+}
+
+TEST_CASE("QP random: rows read in place or copied give the same answer",
+          "[qp][random][layout]") {
+  // The solver reads a row-major A (or the transpose of column-major rows, the
+  // planner's storage) and column-major directions in place, and copies
+  // anything else (a column-major A, expressions). The arithmetic is the same,
+  // so the answers must agree to the last bit, and the caller's matrices must
+  // come back unchanged.
+  const int seed = GENERATE(range(0, 24));
+  CAPTURE(seed);
+  Rng rng(static_cast<std::uint64_t>(seed) + 700000u);
+  qptest::RandomQpOptions o = drawOptions(rng, seed, 24, 12, 3.0);
+  o.blocks = 1 + seed % 3;
+  const QpData<double> qp = qptest::randomFeasibleQp(rng, o);
+  CAPTURE(qp.n(), qp.m());
+  const Eigen::MatrixXd directions = rowDirections(qp);
+  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  const RowMajor a_row_major = qp.A;
+  const Eigen::MatrixXd a_transposed = qp.A.transpose();
+  // Rows inside a larger buffer, as the planner keeps them (capacity > m).
+  Eigen::MatrixXd a_store = Eigen::MatrixXd::Constant(qp.n(), qp.m() + 3, 7.0);
+  a_store.leftCols(qp.m()) = a_transposed;
+  Eigen::MatrixXd d_store = Eigen::MatrixXd::Constant(qp.n(), qp.m() + 3, -5.0);
+  d_store.leftCols(qp.m()) = directions;
+
+  mpc::QpSolver<double> solver(qp.n(), qp.m());
+  REQUIRE(solver.setHessian(qp.H) == QpStatus::Optimal);
+  REQUIRE(qptest::solveWith(solver, qp) == QpStatus::Optimal);  // copied, column-major
+  const Eigen::VectorXd reference = solver.solution();
+  qptest::checkKkt(qptest::kktResiduals(qp, qptest::readOutput(solver, QpStatus::Optimal, qp.m())),
+                   1e-8);
+  auto agrees = [&](QpStatus status) {
+    REQUIRE(status == QpStatus::Optimal);
+    CHECK(solver.solution() == reference);
+  };
+  agrees(solver.solve(qp.f, qp.lb, qp.ub, a_row_major, qp.lA, qp.uA));
+  agrees(solver.solve(qp.f, qp.lb, qp.ub, a_transposed.transpose(), qp.lA, qp.uA));
+  agrees(solver.solve(qp.f, qp.lb, qp.ub, a_store.leftCols(qp.m()).transpose(), qp.lA, qp.uA));
+  agrees(solver.solve(qp.f, qp.lb, qp.ub, qp.A * 1.0, qp.lA, qp.uA));  // an expression
+  // Directions: in place, in a larger buffer, and as an expression (copied).
+  const QpStatus given = solver.solve(qp.f, qp.lb, qp.ub, a_row_major, qp.lA, qp.uA, directions);
+  REQUIRE(given == QpStatus::Optimal);
+  const Eigen::VectorXd with_directions = solver.solution();
+  CHECK(relativeDistance(with_directions, reference) <= 1e-10);
+  auto agrees_given = [&](QpStatus status) {
+    REQUIRE(status == QpStatus::Optimal);
+    CHECK(solver.solution() == with_directions);
+  };
+  agrees_given(solver.solve(qp.f, qp.lb, qp.ub, a_store.leftCols(qp.m()).transpose(), qp.lA,
+                            qp.uA, d_store.leftCols(qp.m())));
+  agrees_given(solver.solve(qp.f, qp.lb, qp.ub, qp.A, qp.lA, qp.uA, directions * 1.0));
+  CHECK(a_store.rightCols(3).isConstant(7.0));
+  CHECK(d_store.rightCols(3).isConstant(-5.0));
+  CHECK(a_store.leftCols(qp.m()) == a_transposed);
 }

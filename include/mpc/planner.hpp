@@ -178,14 +178,19 @@ struct StepResult {
 template <typename Scalar>
 struct QpView {
   using MatrixRef = Eigen::Ref<const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>>;
+  using RowsRef =
+      Eigen::Ref<const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>;
   using VectorRef = Eigen::Ref<const Eigen::Matrix<Scalar, Eigen::Dynamic, 1>>;
   MatrixRef hessian;    ///< H, 3N×3N
   VectorRef gradient;   ///< f, 3N
   VectorRef lower;      ///< 3N
   VectorRef upper;      ///< 3N
-  MatrixRef rows;       ///< m×3N obstacle rows
+  RowsRef rows;         ///< m×3N obstacle rows
   VectorRef row_lower;  ///< m
   VectorRef row_upper;  ///< m (+inf)
+  /// 3N×m: H⁻¹ times each row (transposed), which the planner forms from a
+  /// precomputed H⁻¹Φᵀ and passes to the solver so that it need not.
+  MatrixRef row_directions;
 };
 
 /// Model predictive planner for a point-mass quadcopter (paper §3).
@@ -259,8 +264,9 @@ class Planner {
   /// The hard QP of the last step (before any soft fallback).
   QpView<Scalar> lastQp() const {
     const int m = result_.num_rows;
-    return QpView<Scalar>{cost_.hessian,         gradient_,           lower_, upper_,
-                          rows_.topRows(m),      row_lower_.head(m), row_upper_.head(m)};
+    return QpView<Scalar>{cost_.hessian,      gradient_,          lower_,
+                          upper_,             rows_t_.leftCols(m).transpose(), row_lower_.head(m),
+                          row_upper_.head(m), row_directions_.leftCols(m)};
   }
   /// The input the Δu term compares against (the last command; zero at first).
   const InputVector& previousInput() const { return previous_input_; }
@@ -268,8 +274,10 @@ class Planner {
  private:
   using HardSolver = QpSolver<Scalar, num_inputs, max_rows>;
   using SoftSolver = QpSolver<Scalar, num_inputs + 1, max_rows>;
-  using RowMatrix = detail::Matrix<Scalar, max_rows, num_inputs>;
-  using SoftRowMatrix = detail::Matrix<Scalar, max_rows, num_inputs + 1>;
+  // Rows are stored transposed, one per column: built contiguously, and
+  // handed to the solver as (…).transpose(), a row-major A that it reads in place.
+  using RowsTransposed = detail::Matrix<Scalar, num_inputs, max_rows>;
+  using SoftRowsTransposed = detail::Matrix<Scalar, num_inputs + 1, max_rows>;
   using RowBounds = detail::Vector<Scalar, max_rows>;
   using StackedPositions = detail::Vector<Scalar, position_size * N>;
 
@@ -324,11 +332,11 @@ class Planner {
   InputsVector gradient_;       ///< 3N, f
   InputsVector inputs_;         ///< 3N, Û being evaluated
   detail::Matrix<Scalar, position_size, N> points_;  ///< 3×N, linearisation point per sample
-  RowMatrix rows_;              ///< max_rows×3N, obstacle rows a
+  RowsTransposed rows_t_;       ///< 3N×max_rows, obstacle rows aᵀ
   detail::Matrix<Scalar, num_inputs, max_rows> row_directions_;  ///< 3N×max_rows, H⁻¹aᵀ per row
   detail::Matrix<Scalar, num_inputs + 1, max_rows> soft_directions_;  ///< the same with slack
   RowBounds row_lower_, row_upper_;  ///< max_rows, r + nᵀ(O − C A^i x₀) and +inf
-  SoftRowMatrix soft_rows_;     ///< rows with the slack column
+  SoftRowsTransposed soft_rows_t_;  ///< the same with the slack entry
   detail::Vector<Scalar, num_inputs + 1> soft_gradient_, soft_lower_, soft_upper_;
   typename HardSolver::ActiveSet warm_;  ///< shifted active set for the next solve
   bool row_overflow_ = false;

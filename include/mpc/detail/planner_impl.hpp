@@ -28,11 +28,11 @@ Planner<N, Scalar, MaxObstacles>::Planner(const Config& config)
   detail::allocate(gradient_, num_inputs, 1);
   detail::allocate(inputs_, num_inputs, 1);
   detail::allocate(points_, position_size, N);
-  detail::allocate(rows_, max_rows, num_inputs);
+  detail::allocate(rows_t_, num_inputs, max_rows);
   detail::allocate(row_lower_, max_rows, 1);
   detail::allocate(row_upper_, max_rows, 1);
   row_upper_.setConstant(std::numeric_limits<Scalar>::infinity());
-  detail::allocate(soft_rows_, max_rows, num_inputs + 1);
+  detail::allocate(soft_rows_t_, num_inputs + 1, max_rows);
   detail::allocate(row_directions_, num_inputs, max_rows);
   detail::allocate(soft_directions_, num_inputs + 1, max_rows);
   detail::allocate(hinv_phi_t_, num_inputs, num_inputs);
@@ -298,7 +298,7 @@ bool Planner<N, Scalar, MaxObstacles>::loadReference(const Eigen::MatrixBase<Der
   } else {
     return false;
   }
-  return reference_.allFinite();
+  return detail::allFinite(reference_);
 }
 
 // f = F_x x̄₀ + F_r Y_d + F_u u_prev (eq. 11 differentiated; see cost.hpp).
@@ -351,9 +351,9 @@ bool Planner<N, Scalar, MaxObstacles>::addRow(int obstacle, int sample,
   Position<Scalar> normal;
   tangentNormal(point, centre, fallback, normal);
   const int first_row = position_size * (sample - 1);
-  rows_.row(k).setZero();
+  rows_t_.col(k).setZero();
   for (int c = 0; c < input_size * sample; ++c) {
-    rows_(k, c) = normal.dot(prediction_.position_from_input.template block<position_size, 1>(
+    rows_t_(c, k) = normal.dot(prediction_.position_from_input.template block<position_size, 1>(
         first_row, c));
   }
   const Position<Scalar> free_position =
@@ -465,7 +465,7 @@ bool Planner<N, Scalar, MaxObstacles>::solveHard(bool warm) {
     hard_.setWarmStart(warm_);
   }
   const QpStatus status =
-      hard_.solve(gradient_, lower_, upper_, rows_.topRows(m), row_lower_.head(m),
+      hard_.solve(gradient_, lower_, upper_, rows_t_.leftCols(m).transpose(), row_lower_.head(m),
                   row_upper_.head(m), row_directions_.leftCols(m));
   ++result_.qp_solves;
   result_.qp = hard_.info();
@@ -482,13 +482,13 @@ bool Planner<N, Scalar, MaxObstacles>::solveSoft() {
   const int m = result_.num_rows;
   soft_gradient_.head(num_inputs) = gradient_;
   soft_gradient_(num_inputs) = config_.slack_penalty;
-  soft_rows_.topLeftCorner(m, num_inputs) = rows_.topRows(m);
-  soft_rows_.col(num_inputs).head(m).setConstant(Scalar(1));
+  soft_rows_t_.topLeftCorner(num_inputs, m) = rows_t_.leftCols(m);
+  soft_rows_t_.row(num_inputs).head(m).setConstant(Scalar(1));
   // H_soft = blockdiag(H, w), so H_soft⁻¹[a 1]ᵀ = (H⁻¹aᵀ, 1/w).
   soft_directions_.topLeftCorner(num_inputs, m) = row_directions_.leftCols(m);
   soft_directions_.row(num_inputs).head(m).setConstant(Scalar(1) / config_.slack_weight);
   const QpStatus status =
-      soft_.solve(soft_gradient_, soft_lower_, soft_upper_, soft_rows_.topRows(m),
+      soft_.solve(soft_gradient_, soft_lower_, soft_upper_, soft_rows_t_.leftCols(m).transpose(),
                   row_lower_.head(m), row_upper_.head(m), soft_directions_.leftCols(m));
   ++result_.qp_solves;
   result_.qp = soft_.info();

@@ -5,6 +5,7 @@
 
 #include <mpc/detail/storage.hpp>
 #include <mpc/qp/detail/gram_ldl.hpp>
+#include <mpc/qp/detail/shared_block_product.hpp>
 #include <mpc/qp/qp_types.hpp>
 
 #include <mpc/detail/dense.hpp>
@@ -14,6 +15,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <new>
 
 namespace mpc {
 
@@ -159,7 +161,8 @@ class QpSolver {
 
   bool isEquality(int c) const;
   Scalar activeValue(int c, int sign) const;  // b: the bound held by side `sign`
-  void findBlocks();                          // the block-diagonal structure of H
+  void findBlocks();  // the block-diagonal structure of H
+  void findTwins();   // blocks of H that are equal
   template <typename DerivedV, typename DerivedOut>
   void multiplyInverse(const Eigen::MatrixBase<DerivedV>& v,
                        const Eigen::MatrixBase<DerivedOut>& out) const;  // out = H⁻¹v
@@ -192,21 +195,43 @@ class QpSolver {
   HessianMatrix inverse_by_block_;
   IndexVector order_;      ///< n, variables grouped by block, ascending within each
   IndexVector block_end_;  ///< one past each block's last position in order_
+  IndexVector position_;   ///< n, each variable's position in order_
+  IndexVector block_of_;   ///< n, each variable's block
+  /// Per block: the next later block with the same H entries (−1: none), and
+  /// whether an earlier one has them; such a group shares one H⁻¹ block.
+  IndexVector next_twin_;
+  SignVector has_earlier_twin_;
   int num_blocks_ = 1;
 
   // Problem data of the current solve.
   Vector f_, lb_, ub_;                           ///< n each
-  detail::Matrix<Scalar, NumVars, row_storage> at_;  ///< n×m, Aᵀ (columns are rows of A)
+  // The rows are read through two n×m column views, set by each solve: Aᵀ
+  // (column k is row k of A) and H⁻¹Aᵀ. A view points into the caller's
+  // matrix when its columns lie contiguously in memory (a row-major A, the
+  // planner's case; supplied directions), valid for that call; otherwise at
+  // the copy in at_ or hinv_at_. Copying 3N×m numbers twice per solve was a
+  // fifth of a planner QP at N = 80.
+  using ColumnsView =
+      Eigen::Map<const Eigen::Matrix<Scalar, NumVars, Eigen::Dynamic>, 0, Eigen::OuterStride<>>;
+  template <typename Derived>
+  void view(const Eigen::MatrixBase<Derived>& source, detail::Matrix<Scalar, NumVars, row_storage>& copy,
+            ColumnsView& columns);
+  detail::Matrix<Scalar, NumVars, row_storage> at_;  ///< n×m, Aᵀ when A is not viewed in place
+  static constexpr int view_rows = NumVars == Eigen::Dynamic ? 0 : NumVars;  // until set
+  ColumnsView rows_t_{nullptr, view_rows, 0, Eigen::OuterStride<>(1)};      ///< n×m, Aᵀ
+  ColumnsView directions_{nullptr, view_rows, 0, Eigen::OuterStride<>(1)};  ///< n×m, H⁻¹Aᵀ
   RowVector la_, ua_;                            ///< m each
   RowVector row_norm_;                           ///< m, ‖a_k‖
-  detail::Matrix<Scalar, NumVars, row_storage> hinv_at_;  ///< n×m, column k = H⁻¹a_k when known
+  detail::Matrix<Scalar, NumVars, row_storage> hinv_at_;  ///< n×m, H⁻¹a_k formed by the solver
   RowFlags have_direction_;                      ///< m, column k of hinv_at_ is valid
 
   // Workspace.
   Vector x_unc_;               ///< n, unconstrained minimiser −H⁻¹f
   mutable Vector gathered_, product_;  ///< n each, scratch of multiplyInverse()
   Vector x_;                   ///< n, current primal iterate
+  Vector bound_excess_;        ///< n, scratch of mostViolated()
   RowVector row_value_;        ///< m, A x
+  RowVector row_unc_;          ///< m, A x₀ (x₀ the unconstrained minimiser)
   IndexVector ws_constraint_;  ///< q, constraint number at each working-set position
   SignVector ws_sign_;         ///< q, side (+1 upper, −1 lower) at each position
   WorkVector lambda_star_;     ///< q, dual-feasible multipliers of the working set

@@ -87,10 +87,11 @@ class GramLdl {
   /// Solves G x = b for the first q entries (b and x may alias).
   void solve(const Vector& b, Vector& x) const {
     const int q = size_;
-    for (int i = 0; i < q; ++i) {
-      Scalar y = b(i);
-      for (int j = 0; j < i; ++j) y -= l_(i, j) * x(j);
-      x(i) = y;
+    // Forward by columns (contiguous in l_), backward by dot products.
+    if (&x != &b) x.head(q) = b.head(q);
+    for (int j = 0; j < q; ++j) {
+      const Scalar xj = x(j);
+      for (int i = j + 1; i < q; ++i) x(i) -= l_(i, j) * xj;
     }
     for (int i = 0; i < q; ++i) x(i) /= d_(i);
     for (int i = q - 1; i >= 0; --i) {

@@ -28,12 +28,17 @@ QpSolver<Scalar, NumVars, MaxRows>::QpSolver(int num_vars, int max_rows)
   detail::allocate(inverse_by_block_, n, n);
   detail::allocate(order_, n, 1);
   detail::allocate(block_end_, n, 1);
-  for (auto* v : {&f_, &lb_, &ub_, &x_unc_, &gathered_, &product_, &x_, &bound_mult_}) {
+  detail::allocate(position_, n, 1);
+  detail::allocate(block_of_, n, 1);
+  detail::allocate(next_twin_, n, 1);
+  detail::allocate(has_earlier_twin_, n, 1);
+  for (auto* v : {&f_, &lb_, &ub_, &x_unc_, &gathered_, &product_, &x_, &bound_excess_,
+                  &bound_mult_}) {
     detail::allocate(*v, n, 1);
   }
   detail::allocate(at_, n, m);
   detail::allocate(hinv_at_, n, m);
-  for (auto* v : {&la_, &ua_, &row_norm_, &row_value_, &row_mult_}) detail::allocate(*v, m, 1);
+  for (auto* v : {&la_, &ua_, &row_norm_, &row_value_, &row_unc_, &row_mult_}) detail::allocate(*v, m, 1);
   detail::allocate(have_direction_, m, 1);
   for (auto* v : {&lambda_star_, &lambda_, &column_, &direction_}) detail::allocate(*v, n, 1);
   detail::allocate(ws_constraint_, n, 1);
@@ -85,7 +90,7 @@ QpStatus QpSolver<Scalar, NumVars, MaxRows>::setHessian(
 // breadth-first search over the sparsity pattern, with order_ as the queue.
 template <typename Scalar, int NumVars, int MaxRows>
 void QpSolver<Scalar, NumVars, MaxRows>::findBlocks() {
-  IndexVector& block_of = ws_constraint_;  // scratch: every solve rewrites it
+  IndexVector& block_of = block_of_;
   block_of.setConstant(-1);
   int filled = 0;
   num_blocks_ = 0;
@@ -107,7 +112,41 @@ void QpSolver<Scalar, NumVars, MaxRows>::findBlocks() {
     block_end_(num_blocks_++) = filled;
   }
   for (int p = 0; p < n_; ++p) {
+    position_(order_(p)) = p;
     for (int r = 0; r < n_; ++r) inverse_by_block_(r, p) = hinv_(order_(r), order_(p));
+  }
+  findTwins();
+}
+
+// Blocks with equal H entries (in their sorted order) have equal inverses:
+// the MPC's x, y and z blocks when the weights are the same for every axis.
+// Each block is compared with the first block of every earlier group of its
+// size; singletons are left alone (nothing to share).
+template <typename Scalar, int NumVars, int MaxRows>
+void QpSolver<Scalar, NumVars, MaxRows>::findTwins() {
+  auto start_of = [&](int b) { return b == 0 ? 0 : block_end_(b - 1); };
+  for (int b = 0; b < num_blocks_; ++b) {
+    next_twin_(b) = -1;
+    has_earlier_twin_(b) = 0;
+  }
+  for (int b = 1; b < num_blocks_; ++b) {
+    const int size = block_end_(b) - start_of(b);
+    if (size < 2) continue;
+    for (int lead = 0; lead < b && !has_earlier_twin_(b); ++lead) {
+      if (has_earlier_twin_(lead) || block_end_(lead) - start_of(lead) != size) continue;
+      bool equal = true;
+      for (int j = 0; j < size && equal; ++j) {
+        for (int i = 0; i < size && equal; ++i) {
+          equal = hessian_(order_(start_of(lead) + i), order_(start_of(lead) + j)) ==
+                  hessian_(order_(start_of(b) + i), order_(start_of(b) + j));
+        }
+      }
+      if (!equal) continue;
+      int last = lead;
+      while (next_twin_(last) >= 0) last = next_twin_(last);
+      next_twin_(last) = b;
+      has_earlier_twin_(b) = 1;
+    }
   }
 }
 
@@ -124,16 +163,35 @@ void QpSolver<Scalar, NumVars, MaxRows>::multiplyInverse(
     return;
   }
   for (int p = 0; p < n_; ++p) gathered_(p) = v(order_(p));
-  int start = 0;
   for (int b = 0; b < num_blocks_; ++b) {
+    if (has_earlier_twin_(b)) continue;  // done with the first of its group
+    const int start = b == 0 ? 0 : block_end_(b - 1);
     const int size = block_end_(b) - start;
     if (size == 1) {
       product_(start) = inverse_by_block_(start, start) * gathered_(start);
-    } else {
-      product_.segment(start, size).noalias() =
-          inverse_by_block_.block(start, start, size, size) * gathered_.segment(start, size);
+      continue;
     }
-    start += size;
+    const Scalar* shared = inverse_by_block_.data() + start * inverse_by_block_.outerStride() + start;
+    // The group's blocks, up to three at a time, against the first one's H⁻¹.
+    for (int member = b; member >= 0;) {
+      const Scalar* rhs[3];
+      Scalar* result[3];
+      int count = 0;
+      for (; member >= 0 && count < 3; member = next_twin_(member), ++count) {
+        const int at = block_end_(member) - size;
+        rhs[count] = gathered_.data() + at;
+        result[count] = product_.data() + at;
+      }
+      if (count == 1) {
+        const int at = static_cast<int>(rhs[0] - gathered_.data());
+        product_.segment(at, size).noalias() =
+            inverse_by_block_.block(start, start, size, size) * gathered_.segment(at, size);
+      } else if (count == 2) {
+        detail::sharedBlockProduct<2>(shared, inverse_by_block_.outerStride(), size, rhs, result);
+      } else {
+        detail::sharedBlockProduct<3>(shared, inverse_by_block_.outerStride(), size, rhs, result);
+      }
+    }
   }
   for (int p = 0; p < n_; ++p) out(order_(p)) = product_(p);
 }
@@ -143,6 +201,26 @@ void QpSolver<Scalar, NumVars, MaxRows>::setWarmStart(const ActiveSet& active) {
   if (active.size() != warm_.size()) return;
   warm_ = active;
   warm_pending_ = true;
+}
+
+// Points `columns` at `source` (n×m) in place when its columns are contiguous
+// in memory, else copies it into `copy` and points there.
+template <typename Scalar, int NumVars, int MaxRows>
+template <typename Derived>
+void QpSolver<Scalar, NumVars, MaxRows>::view(const Eigen::MatrixBase<Derived>& source,
+                                              detail::Matrix<Scalar, NumVars, row_storage>& copy,
+                                              ColumnsView& columns) {
+  const Eigen::Index cols = source.cols();
+  if constexpr ((Derived::Flags & Eigen::DirectAccessBit) != 0 &&
+                (Derived::Flags & Eigen::RowMajorBit) == 0) {
+    if (source.innerStride() == 1 && cols > 0) {
+      new (&columns) ColumnsView(source.derived().data(), n_, cols,
+                                 Eigen::OuterStride<>(source.outerStride()));
+      return;
+    }
+  }
+  if (cols > 0) copy.leftCols(cols) = source;
+  new (&columns) ColumnsView(copy.data(), n_, cols, Eigen::OuterStride<>(copy.outerStride()));
 }
 
 // ---------------------------------------------------------------- solve
@@ -182,8 +260,8 @@ QpStatus QpSolver<Scalar, NumVars, MaxRows>::solve(
     if (row_directions.rows() != n_ || row_directions.cols() != m_) {
       return fail(QpStatus::InvalidInput);
     }
-    hinv_at_.leftCols(m_) = row_directions;
-    if (!hinv_at_.leftCols(m_).allFinite()) return fail(QpStatus::InvalidInput);
+    view(row_directions, hinv_at_, directions_);
+    if (!detail::allFinite(directions_)) return fail(QpStatus::InvalidInput);
   }
   return finish(run(true));
 }
@@ -212,7 +290,8 @@ bool QpSolver<Scalar, NumVars, MaxRows>::loadProblem(const Eigen::MatrixBase<Der
   f_ = f;
   lb_ = lb;
   ub_ = ub;
-  if (m_ > 0) at_.leftCols(m_) = A.transpose();
+  view(A.transpose(), at_, rows_t_);
+  new (&directions_) ColumnsView(hinv_at_.data(), n_, m_, Eigen::OuterStride<>(hinv_at_.outerStride()));
   la_.head(m_) = lA;
   ua_.head(m_) = uA;
   constexpr Scalar inf = std::numeric_limits<Scalar>::infinity();
@@ -223,9 +302,13 @@ bool QpSolver<Scalar, NumVars, MaxRows>::loadProblem(const Eigen::MatrixBase<Der
   for (int k = 0; k < m_; ++k) {
     if (!(la_(k) <= ua_(k)) || !(la_(k) < inf) || !(ua_(k) > -inf)) return false;
   }
-  if (!f_.allFinite()) return false;
-  if (m_ > 0 && !at_.leftCols(m_).allFinite()) return false;
-  for (int k = 0; k < m_; ++k) row_norm_(k) = at_.col(k).norm();
+  if (!detail::allFinite(f_)) return false;
+  // A NaN or Inf in a row makes its norm NaN or Inf; so does a row whose norm
+  // overflows, which the violation scaling could not use either.
+  if (m_ > 0) {
+    row_norm_.head(m_) = rows_t_.colwise().norm().transpose();
+    if (!detail::allFinite(row_norm_.head(m_))) return false;
+  }
   return true;
 }
 
@@ -259,21 +342,21 @@ void QpSolver<Scalar, NumVars, MaxRows>::ensureDirection(int c) {
   if (c < n_) return;  // a bound's H⁻¹e_i is a column of H⁻¹
   const int k = c - n_;
   if (have_direction_(k)) return;
-  multiplyInverse(at_.col(k), hinv_at_.col(k));
+  multiplyInverse(rows_t_.col(k), hinv_at_.col(k));
   have_direction_(k) = 1;
 }
 
 template <typename Scalar, int NumVars, int MaxRows>
 Scalar QpSolver<Scalar, NumVars, MaxRows>::gram(int c1, int c2) const {
   if (c1 < n_ && c2 < n_) return hinv_(c1, c2);
-  if (c1 < n_) return hinv_at_(c1, c2 - n_);
-  if (c2 < n_) return hinv_at_(c2, c1 - n_);
-  return at_.col(c1 - n_).dot(hinv_at_.col(c2 - n_));
+  if (c1 < n_) return directions_(c1, c2 - n_);
+  if (c2 < n_) return directions_(c2, c1 - n_);
+  return rows_t_.col(c1 - n_).dot(directions_.col(c2 - n_));
 }
 
 template <typename Scalar, int NumVars, int MaxRows>
 Scalar QpSolver<Scalar, NumVars, MaxRows>::normalValue(int c, const Vector& x) const {
-  return c < n_ ? x(c) : at_.col(c - n_).dot(x);
+  return c < n_ ? x(c) : rows_t_.col(c - n_).dot(x);
 }
 
 // Gram column of working-set position `position` against positions before it.
@@ -290,11 +373,24 @@ void QpSolver<Scalar, NumVars, MaxRows>::gramColumnAt(int position, WorkVector& 
 template <typename Scalar, int NumVars, int MaxRows>
 void QpSolver<Scalar, NumVars, MaxRows>::gramColumn(int c, int sign, WorkVector& column,
                                                      Scalar& diagonal) const {
+  // gram() spelt out per kind of c: this runs for every constraint that joins.
   const int q = ldl_.size();
-  for (int i = 0; i < q; ++i) {
-    column(i) = Scalar(sign * ws_sign_(i)) * gram(ws_constraint_(i), c);
+  if (c < n_) {
+    for (int i = 0; i < q; ++i) {
+      const int w = ws_constraint_(i);
+      const Scalar g = w < n_ ? hinv_(w, c) : directions_(c, w - n_);
+      column(i) = Scalar(sign * ws_sign_(i)) * g;
+    }
+    diagonal = hinv_(c, c);
+  } else {
+    const int k = c - n_;
+    for (int i = 0; i < q; ++i) {
+      const int w = ws_constraint_(i);
+      const Scalar g = w < n_ ? directions_(w, k) : rows_t_.col(w - n_).dot(directions_.col(k));
+      column(i) = Scalar(sign * ws_sign_(i)) * g;
+    }
+    diagonal = rows_t_.col(k).dot(directions_.col(k));
   }
-  diagonal = gram(c, c);
 }
 
 // Appends c with side `sign` to the working set if it is linearly independent
@@ -331,18 +427,31 @@ void QpSolver<Scalar, NumVars, MaxRows>::removeAt(int position) {
 }
 
 // x = x₀ − H⁻¹ Σ λ*_i s_i a_i: the primal point of the current multipliers.
+// With blocks, a bound's column H⁻¹e_c is non-zero on its own block only: its
+// part is summed in block order over that block alone, then scattered once.
 template <typename Scalar, int NumVars, int MaxRows>
 void QpSolver<Scalar, NumVars, MaxRows>::primalFromMultipliers() {
   x_ = x_unc_;
   const int q = ldl_.size();
+  const bool by_block = num_blocks_ > 1;
+  if (by_block) product_.setZero();
   for (int i = 0; i < q; ++i) {
     const int c = ws_constraint_(i);
     const Scalar weight = lambda_star_(i) * Scalar(ws_sign_(i));
-    if (c < n_) {
-      x_.noalias() -= weight * hinv_.col(c);
+    if (c >= n_) {
+      x_.noalias() -= weight * directions_.col(c - n_);
+    } else if (by_block) {
+      const int b = block_of_(c);
+      const int start = b == 0 ? 0 : block_end_(b - 1);
+      const int size = block_end_(b) - start;
+      product_.segment(start, size).noalias() +=
+          weight * inverse_by_block_.col(position_(c)).segment(start, size);
     } else {
-      x_.noalias() -= weight * hinv_at_.col(c - n_);
+      x_.noalias() -= weight * hinv_.col(c);
     }
+  }
+  if (by_block) {
+    for (int p = 0; p < n_; ++p) x_(order_(p)) -= product_(p);
   }
 }
 
@@ -373,10 +482,18 @@ bool QpSolver<Scalar, NumVars, MaxRows>::mostViolated(int& constraint, int& sign
       sign = 1;
     }
   };
-  for (int i = 0; i < n_; ++i) consider(i, x_(i), lb_(i), ub_(i), Scalar(1));
+  // Bounds: one vectorised pass computes by how much each side is exceeded
+  // beyond its tolerance (−inf for a missing side); the exact test and the
+  // comparison run only where that is positive, usually nowhere.
+  bound_excess_ = ((lb_ - x_).array() - tol * (lb_.array().abs().max(x_scale) + Scalar(1)))
+                      .max((x_ - ub_).array() - tol * (ub_.array().abs().max(x_scale) + Scalar(1)));
+  for (int i = 0; i < n_; ++i) {
+    if (bound_excess_(i) > Scalar(0)) consider(i, x_(i), lb_(i), ub_(i), Scalar(1));
+  }
+  if (m_ == 0) return constraint >= 0;
+  row_value_.head(m_).noalias() = rows_t_.transpose() * x_;
   constexpr Scalar tiny = std::numeric_limits<Scalar>::min();
   for (int k = 0; k < m_; ++k) {
-    row_value_(k) = at_.col(k).dot(x_);
     consider(n_ + k, row_value_(k), la_(k), ua_(k), std::max(row_norm_(k), tiny));
   }
   return constraint >= 0;
@@ -413,6 +530,7 @@ template <typename Scalar, int NumVars, int MaxRows>
 QpStatus QpSolver<Scalar, NumVars, MaxRows>::run(bool directions_given) {
   multiplyInverse(f_, x_unc_);
   x_unc_ = -x_unc_;
+  if (m_ > 0) row_unc_.head(m_).noalias() = rows_t_.transpose() * x_unc_;
   ldl_.clear();
   updates_since_rebuild_ = 0;
   active_.setZero();
@@ -435,7 +553,8 @@ QpStatus QpSolver<Scalar, NumVars, MaxRows>::run(bool directions_given) {
     for (int i = 0; i < q; ++i) {
       const int c = ws_constraint_(i);
       const int s = ws_sign_(i);
-      lambda_(i) = Scalar(s) * (normalValue(c, x_unc_) - activeValue(c, s));
+      const Scalar free_value = c < n_ ? x_unc_(c) : row_unc_(c - n_);
+      lambda_(i) = Scalar(s) * (free_value - activeValue(c, s));
     }
     ldl_.solve(lambda_, lambda_);
 
@@ -525,7 +644,7 @@ template <typename Scalar, int NumVars, int MaxRows>
 QpStatus QpSolver<Scalar, NumVars, MaxRows>::finish(QpStatus status) {
   const int q = ldl_.size();
   if (status != QpStatus::Optimal) primalFromMultipliers();
-  if (!x_.allFinite()) return fail(QpStatus::NotPositiveDefinite);
+  if (!detail::allFinite(x_)) return fail(QpStatus::NotPositiveDefinite);
 
   bound_mult_.setZero();
   row_mult_.head(m_).setZero();
@@ -546,8 +665,8 @@ QpStatus QpSolver<Scalar, NumVars, MaxRows>::finish(QpStatus status) {
     violation = std::max({violation, lb_(i) - x_(i), x_(i) - ub_(i)});
     held += bound_mult_(i) * x_(i);
   }
+  if (m_ > 0) row_value_.head(m_).noalias() = rows_t_.transpose() * x_;
   for (int k = 0; k < m_; ++k) {
-    row_value_(k) = at_.col(k).dot(x_);
     violation = std::max({violation, la_(k) - row_value_(k), row_value_(k) - ua_(k)});
     held += row_mult_(k) * row_value_(k);
   }
@@ -558,7 +677,7 @@ QpStatus QpSolver<Scalar, NumVars, MaxRows>::finish(QpStatus status) {
     x_unc_.noalias() = hessian_.template selfadjointView<Eigen::Lower>() * x_;
     info_.objective = Scalar(0.5) * x_.dot(x_unc_) + f_.dot(x_);
     x_unc_ += f_ + bound_mult_;
-    if (m_ > 0) x_unc_.noalias() += at_.leftCols(m_) * row_mult_.head(m_);
+    if (m_ > 0) x_unc_.noalias() += rows_t_ * row_mult_.head(m_);
     info_.dual_residual = x_unc_.cwiseAbs().maxCoeff();
   } else {
     // With Hx = −f − y_b − Aᵀy_r: ½xᵀHx + fᵀx = ½fᵀx − ½ Σ y_c a_cᵀx.
