@@ -392,3 +392,41 @@ TEST_CASE("QP random: rows read in place or copied give the same answer",
   CHECK(d_store.rightCols(3).isConstant(-5.0));
   CHECK(a_store.leftCols(qp.m()) == a_transposed);
 }
+
+TEST_CASE("QP random: equal diagonal blocks of H share one inverse block",
+          "[qp][random][blocks]") {
+  // H = blockdiag(B, …, B, C) with the variables interleaved as the MPC's
+  // (stage-major: x, y, z of a stage together). The solver multiplies the
+  // equal blocks' parts together, in panels of 32 and 8 rows and a scalar
+  // tail, and three at a time: sizes and counts are chosen to hit every
+  // branch. x₀ must match an independent solve, and a bounded problem its KKT
+  // conditions.
+  const int size = GENERATE(2, 7, 8, 9, 31, 32, 33, 41, 70);
+  const int twins = GENERATE(2, 3, 4, 5);
+  CAPTURE(size, twins);
+  Rng rng(static_cast<std::uint64_t>(size * 10 + twins) + 800000u);
+  const Eigen::MatrixXd shared = qptest::randomSpd(rng, size, 1e3);
+  const Eigen::MatrixXd other = qptest::randomSpd(rng, size, 1e2);
+  const int blocks = twins + 1;
+  const int n = blocks * size;
+  QpData<double> qp = qptest::emptyQp(n, 0);
+  qp.H.setZero();
+  for (int b = 0; b < blocks; ++b) {
+    const Eigen::MatrixXd& block = b == 1 ? other : shared;  // the different one inside the run
+    for (int i = 0; i < size; ++i) {
+      for (int j = 0; j < size; ++j) qp.H(i * blocks + b, j * blocks + b) = block(i, j);
+    }
+  }
+  qp.f = rng.normalVector(n);
+  mpc::QpSolver<double> solver(n, 0);
+  REQUIRE(solver.setHessian(qp.H) == QpStatus::Optimal);
+  REQUIRE(qptest::solveWith(solver, qp) == QpStatus::Optimal);
+  const Eigen::VectorXd x0 = qp.H.llt().solve(-qp.f);
+  CHECK(relativeDistance(solver.solution(), x0) <= 1e-12 * 1e3);
+
+  qp.lb = (x0.array().abs() * 0.5).matrix() * -1.0;
+  qp.ub = x0.cwiseAbs() * 0.5;
+  REQUIRE(qptest::solveWith(solver, qp) == QpStatus::Optimal);
+  qptest::checkKkt(qptest::kktResiduals(qp, qptest::readOutput(solver, QpStatus::Optimal, 0)),
+                   1e-8);
+}

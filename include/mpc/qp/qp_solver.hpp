@@ -56,7 +56,9 @@ namespace mpc {
 /// O(q·n + m·n + q²) per active-set change with q active constraints. When H
 /// is block diagonal up to a reordering of the variables (the MPC's H with
 /// per-axis weights splits into x, y and z), the two O(n²) products cost
-/// Σ (block size)² instead: a third of n² for three equal blocks.
+/// Σ (block size)² instead: a third of n² for three blocks; blocks that are
+/// equal (the same weights on every axis) share one H⁻¹ block, which is then
+/// read once for all of them.
 /// After construction nothing allocates and nothing throws.
 ///
 /// \tparam Scalar    float or double.
@@ -101,6 +103,10 @@ class QpSolver {
 
   /// Solves with bounds and m = A.rows() ≤ maxRows() general rows.
   ///
+  /// A row-major A (or the transpose of column-major storage that holds the
+  /// rows as columns, as the planner keeps them) is read in place during the
+  /// call; any other A is copied first. Either way the result is the same.
+  ///
   /// On Optimal, solution() is the minimiser. On Infeasible or IterationLimit
   /// it is the last (finite) iterate, which may violate constraints. On
   /// InvalidInput or NotPositiveDefinite it is zero. A pending warm start is
@@ -115,6 +121,7 @@ class QpSolver {
   /// active set then costs O(n) instead of an O(n²) product with H⁻¹ — worth
   /// it when rows come from a structure whose H⁻¹-image is precomputed, as
   /// the planner's obstacle rows are. The result is the same either way.
+  /// Column-major directions are read in place during the call.
   template <typename DerivedF, typename DerivedL, typename DerivedU, typename DerivedA,
             typename DerivedLA, typename DerivedUA, typename DerivedD>
   QpStatus solve(const Eigen::MatrixBase<DerivedF>& f, const Eigen::MatrixBase<DerivedL>& lb,
