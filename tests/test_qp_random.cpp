@@ -429,4 +429,26 @@ TEST_CASE("QP random: equal diagonal blocks of H share one inverse block",
   REQUIRE(qptest::solveWith(solver, qp) == QpStatus::Optimal);
   qptest::checkKkt(qptest::kktResiduals(qp, qptest::readOutput(solver, QpStatus::Optimal, 0)),
                    1e-8);
+
+  // Rows shaped like obstacle rows: row r touches the first k_r stages only
+  // (H⁻¹a then skips the trailing zeros of every block), one of them none.
+  // The solver's own H⁻¹a must give what an independent solve gives.
+  const int m = 4;
+  qp.A = Eigen::MatrixXd::Zero(m, n);
+  for (int r = 0; r < m; ++r) {
+    const int stages = r == 0 ? 0 : rng.integer(1, size);
+    qp.A.row(r).head(stages * blocks) = rng.normalVector(stages * blocks).transpose();
+  }
+  qp.lA = Eigen::VectorXd::Constant(m, -qptest::kInf);
+  qp.uA = Eigen::VectorXd::Constant(m, 0.01);  // x = 0 is feasible; most rows bind
+  const Eigen::MatrixXd directions = qp.H.llt().solve(qp.A.transpose());
+  mpc::QpSolver<double> with_rows(n, m);
+  REQUIRE(with_rows.setHessian(qp.H) == QpStatus::Optimal);
+  REQUIRE(with_rows.solve(qp.f, qp.lb, qp.ub, qp.A, qp.lA, qp.uA, directions) ==
+          QpStatus::Optimal);
+  const Eigen::VectorXd given = with_rows.solution();
+  REQUIRE(qptest::solveWith(with_rows, qp) == QpStatus::Optimal);
+  CHECK(relativeDistance(with_rows.solution(), given) <= 1e-10);
+  qptest::checkKkt(qptest::kktResiduals(qp, qptest::readOutput(with_rows, QpStatus::Optimal, m)),
+                   1e-8);
 }

@@ -264,9 +264,14 @@ class Planner {
   /// The hard QP of the last step (before any soft fallback).
   QpView<Scalar> lastQp() const {
     const int m = result_.num_rows;
-    return QpView<Scalar>{cost_.hessian,      gradient_,          lower_,
-                          upper_,             rows_t_.leftCols(m).transpose(), row_lower_.head(m),
-                          row_upper_.head(m), row_directions_.leftCols(m)};
+    return QpView<Scalar>{cost_.hessian,
+                          gradient_,
+                          lower_,
+                          upper_,
+                          rows_t_.leftCols(m).transpose(),
+                          row_lower_.head(m),
+                          row_upper_.head(m),
+                          row_directions_.leftCols(m)};
   }
   /// The input the Δu term compares against (the last command; zero at first).
   const InputVector& previousInput() const { return previous_input_; }

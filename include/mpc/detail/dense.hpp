@@ -12,19 +12,16 @@ namespace mpc::detail {
 
 /// True when every entry is finite: x − x is 0 for finite x and NaN for ±Inf
 /// and NaN, so the sum is exactly 0 only then (and cannot overflow). Written
-/// as sums because Eigen 3.4 vectorises them with independent accumulators
-/// (a matrix row by row); allFinite() tests entry by entry, and a max-reduction
-/// that propagates NaN runs as one dependent chain: 2 µs instead of 0.14 µs
-/// for a 240×14 matrix on the development machine. This runs every solve.
+/// as a sum because Eigen 3.4 vectorises sums; allFinite() tests entry by
+/// entry and a NaN-propagating max-reduction is one dependent chain: 2 µs
+/// instead of 0.26 µs for a 240×14 matrix on the development machine (a
+/// row-wise partial sum runs in 0.14 µs but costs seconds of compile time in
+/// every translation unit). This runs every solve.
 template <typename Derived>
 bool allFinite(const Eigen::MatrixBase<Derived>& m) {
   using Scalar = typename Derived::Scalar;
   if (m.size() == 0) return true;
-  if constexpr (Derived::ColsAtCompileTime == 1) {
-    return (m - m).sum() == Scalar(0);
-  } else {
-    return (m - m).rowwise().sum().sum() == Scalar(0);
-  }
+  return (m - m).sum() == Scalar(0);
 }
 
 /// out = a·b. `out` must already have the right size and must not alias a or b.

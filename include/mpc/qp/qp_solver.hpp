@@ -221,8 +221,8 @@ class QpSolver {
   using ColumnsView =
       Eigen::Map<const Eigen::Matrix<Scalar, NumVars, Eigen::Dynamic>, 0, Eigen::OuterStride<>>;
   template <typename Derived>
-  void view(const Eigen::MatrixBase<Derived>& source, detail::Matrix<Scalar, NumVars, row_storage>& copy,
-            ColumnsView& columns);
+  void view(const Eigen::MatrixBase<Derived>& source,
+            detail::Matrix<Scalar, NumVars, row_storage>& copy, ColumnsView& columns);
   detail::Matrix<Scalar, NumVars, row_storage> at_;  ///< n×m, Aᵀ when A is not viewed in place
   static constexpr int view_rows = NumVars == Eigen::Dynamic ? 0 : NumVars;  // until set
   ColumnsView rows_t_{nullptr, view_rows, 0, Eigen::OuterStride<>(1)};      ///< n×m, Aᵀ
@@ -236,7 +236,6 @@ class QpSolver {
   Vector x_unc_;               ///< n, unconstrained minimiser −H⁻¹f
   mutable Vector gathered_, product_;  ///< n each, scratch of multiplyInverse()
   Vector x_;                   ///< n, current primal iterate
-  Vector bound_excess_;        ///< n, scratch of mostViolated()
   RowVector row_value_;        ///< m, A x
   RowVector row_unc_;          ///< m, A x₀ (x₀ the unconstrained minimiser)
   IndexVector ws_constraint_;  ///< q, constraint number at each working-set position

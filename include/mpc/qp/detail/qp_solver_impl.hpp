@@ -32,13 +32,14 @@ QpSolver<Scalar, NumVars, MaxRows>::QpSolver(int num_vars, int max_rows)
   detail::allocate(block_of_, n, 1);
   detail::allocate(next_twin_, n, 1);
   detail::allocate(has_earlier_twin_, n, 1);
-  for (auto* v : {&f_, &lb_, &ub_, &x_unc_, &gathered_, &product_, &x_, &bound_excess_,
-                  &bound_mult_}) {
+  for (auto* v : {&f_, &lb_, &ub_, &x_unc_, &gathered_, &product_, &x_, &bound_mult_}) {
     detail::allocate(*v, n, 1);
   }
   detail::allocate(at_, n, m);
   detail::allocate(hinv_at_, n, m);
-  for (auto* v : {&la_, &ua_, &row_norm_, &row_value_, &row_unc_, &row_mult_}) detail::allocate(*v, m, 1);
+  for (auto* v : {&la_, &ua_, &row_norm_, &row_value_, &row_unc_, &row_mult_}) {
+    detail::allocate(*v, m, 1);
+  }
   detail::allocate(have_direction_, m, 1);
   for (auto* v : {&lambda_star_, &lambda_, &column_, &direction_}) detail::allocate(*v, n, 1);
   detail::allocate(ws_constraint_, n, 1);
@@ -150,16 +151,30 @@ void QpSolver<Scalar, NumVars, MaxRows>::findTwins() {
   }
 }
 
-// out = H⁻¹v, block by block when H has more than one block. `out` is taken
-// as a const reference so that a column block can be passed (Eigen's idiom for
-// writable expression arguments); it must not alias v.
+// out = H⁻¹v, block by block when H has more than one block; the blocks of
+// a group of twins (findTwins) are multiplied together, three at a time.
+// Trailing zeros of v (of each block's part of v) are skipped: an obstacle
+// row at sample i touches only the inputs before i, the first i of each
+// axis. `out` is taken as a const reference so that a column block can be
+// passed (Eigen's idiom for writable expression arguments); it must not
+// alias v.
 template <typename Scalar, int NumVars, int MaxRows>
 template <typename DerivedV, typename DerivedOut>
 void QpSolver<Scalar, NumVars, MaxRows>::multiplyInverse(
     const Eigen::MatrixBase<DerivedV>& v, const Eigen::MatrixBase<DerivedOut>& out_) const {
   auto& out = const_cast<Eigen::MatrixBase<DerivedOut>&>(out_);
+  // Length of the leading part of `values` that holds all its non-zeros.
+  auto support = [](const auto& values, int length) {
+    while (length > 0 && values(length - 1) == Scalar(0)) --length;
+    return length;
+  };
   if (num_blocks_ == 1) {
-    out.noalias() = hinv_ * v;
+    const int used = support(v, n_);
+    if (used == 0) {
+      out.setZero();  // Eigen is not given empty products (see the tests' UBSan note)
+    } else {
+      out.noalias() = hinv_.leftCols(used) * v.head(used);
+    }
     return;
   }
   for (int p = 0; p < n_; ++p) gathered_(p) = v(order_(p));
@@ -171,25 +186,32 @@ void QpSolver<Scalar, NumVars, MaxRows>::multiplyInverse(
       product_(start) = inverse_by_block_(start, start) * gathered_(start);
       continue;
     }
-    const Scalar* shared = inverse_by_block_.data() + start * inverse_by_block_.outerStride() + start;
+    const Eigen::Index stride = inverse_by_block_.outerStride();
+    const Scalar* shared = inverse_by_block_.data() + start * stride + start;
     // The group's blocks, up to three at a time, against the first one's H⁻¹.
     for (int member = b; member >= 0;) {
       const Scalar* rhs[3];
       Scalar* result[3];
       int count = 0;
+      int used = 0;
       for (; member >= 0 && count < 3; member = next_twin_(member), ++count) {
         const int at = block_end_(member) - size;
         rhs[count] = gathered_.data() + at;
         result[count] = product_.data() + at;
+        used = std::max(used, support(gathered_.segment(at, size), size));
       }
       if (count == 1) {
         const int at = static_cast<int>(rhs[0] - gathered_.data());
-        product_.segment(at, size).noalias() =
-            inverse_by_block_.block(start, start, size, size) * gathered_.segment(at, size);
+        if (used == 0) {
+          product_.segment(at, size).setZero();
+        } else {
+          product_.segment(at, size).noalias() =
+              inverse_by_block_.block(start, start, size, used) * gathered_.segment(at, used);
+        }
       } else if (count == 2) {
-        detail::sharedBlockProduct<2>(shared, inverse_by_block_.outerStride(), size, rhs, result);
+        detail::sharedBlockProduct<2>(shared, stride, size, used, rhs, result);
       } else {
-        detail::sharedBlockProduct<3>(shared, inverse_by_block_.outerStride(), size, rhs, result);
+        detail::sharedBlockProduct<3>(shared, stride, size, used, rhs, result);
       }
     }
   }
@@ -291,7 +313,9 @@ bool QpSolver<Scalar, NumVars, MaxRows>::loadProblem(const Eigen::MatrixBase<Der
   lb_ = lb;
   ub_ = ub;
   view(A.transpose(), at_, rows_t_);
-  new (&directions_) ColumnsView(hinv_at_.data(), n_, m_, Eigen::OuterStride<>(hinv_at_.outerStride()));
+  // Directions the solver forms itself (the other solve overload re-points this).
+  new (&directions_)
+      ColumnsView(hinv_at_.data(), n_, m_, Eigen::OuterStride<>(hinv_at_.outerStride()));
   la_.head(m_) = lA;
   ua_.head(m_) = uA;
   constexpr Scalar inf = std::numeric_limits<Scalar>::infinity();
@@ -482,13 +506,11 @@ bool QpSolver<Scalar, NumVars, MaxRows>::mostViolated(int& constraint, int& sign
       sign = 1;
     }
   };
-  // Bounds: one vectorised pass computes by how much each side is exceeded
-  // beyond its tolerance (−inf for a missing side); the exact test and the
-  // comparison run only where that is positive, usually nowhere.
-  bound_excess_ = ((lb_ - x_).array() - tol * (lb_.array().abs().max(x_scale) + Scalar(1)))
-                      .max((x_ - ub_).array() - tol * (ub_.array().abs().max(x_scale) + Scalar(1)));
+  // Bounds: a bound can be violated only where x is outside [lb, ub], which
+  // one predictable test rules out for most variables. (An Eigen expression
+  // for the whole test was no faster to run and much slower to compile.)
   for (int i = 0; i < n_; ++i) {
-    if (bound_excess_(i) > Scalar(0)) consider(i, x_(i), lb_(i), ub_(i), Scalar(1));
+    if (!(x_(i) >= lb_(i) && x_(i) <= ub_(i))) consider(i, x_(i), lb_(i), ub_(i), Scalar(1));
   }
   if (m_ == 0) return constraint >= 0;
   row_value_.head(m_).noalias() = rows_t_.transpose() * x_;

@@ -12,13 +12,14 @@ namespace mpc::detail {
 // `Count` mat-vecs (those are bound by loading B). Returns the first row left.
 template <int Rows, int Count, typename Scalar>
 Eigen::Index sharedPanels(const Scalar* block, Eigen::Index stride, Eigen::Index size,
-                          Eigen::Index first_row, const Scalar* const* rhs, Scalar* const* out) {
+                          Eigen::Index cols, Eigen::Index first_row, const Scalar* const* rhs,
+                          Scalar* const* out) {
   using Panel = Eigen::Matrix<Scalar, Rows, 1>;
   Eigen::Index p = first_row;
   for (; p + Rows <= size; p += Rows) {
     Panel sum[Count];
     for (int r = 0; r < Count; ++r) sum[r].setZero();
-    for (Eigen::Index j = 0; j < size; ++j) {
+    for (Eigen::Index j = 0; j < cols; ++j) {
       const Panel column = Eigen::Map<const Panel>(block + j * stride + p);
       for (int r = 0; r < Count; ++r) sum[r] += column * rhs[r][j];
     }
@@ -28,15 +29,16 @@ Eigen::Index sharedPanels(const Scalar* block, Eigen::Index stride, Eigen::Index
 }
 
 /// out[r][0 … size) = B · rhs[r][0 … size) for r < Count (2 or 3), B the
-/// size×size block at `block` with column stride `stride`. No aliasing.
+/// size×size block at `block` with column stride `stride`, when rhs[r][j] = 0
+/// for j ≥ cols (only B's first `cols` columns are read). No aliasing.
 template <int Count, typename Scalar>
 void sharedBlockProduct(const Scalar* block, Eigen::Index stride, Eigen::Index size,
-                        const Scalar* const* rhs, Scalar* const* out) {
-  Eigen::Index p = sharedPanels<32, Count>(block, stride, size, 0, rhs, out);
-  p = sharedPanels<8, Count>(block, stride, size, p, rhs, out);
+                        Eigen::Index cols, const Scalar* const* rhs, Scalar* const* out) {
+  Eigen::Index p = sharedPanels<32, Count>(block, stride, size, cols, 0, rhs, out);
+  p = sharedPanels<8, Count>(block, stride, size, cols, p, rhs, out);
   for (; p < size; ++p) {
     Scalar sum[Count] = {};
-    for (Eigen::Index j = 0; j < size; ++j) {
+    for (Eigen::Index j = 0; j < cols; ++j) {
       for (int r = 0; r < Count; ++r) sum[r] += block[j * stride + p] * rhs[r][j];
     }
     for (int r = 0; r < Count; ++r) out[r][p] = sum[r];
