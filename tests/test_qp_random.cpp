@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <string>
 
 namespace {
@@ -301,6 +302,42 @@ TEST_CASE("QP random: fixed-size and dynamic solvers agree", "[qp][random][fixed
     REQUIRE(single.setHessian(qpf.H) == QpStatus::Optimal);
     REQUIRE(qptest::solveWith(single, qpf) == QpStatus::Optimal);
     CHECK(relativeDistance(single.solution().cast<double>(), fixed.solution()) <= 1e-3);
+  }
+}
+
+TEST_CASE("QP random: a copied solver is independent of its source", "[qp][random][copy]") {
+  // The solver's algorithm works on views of its storage (detail::QpCore);
+  // a copy must view its own storage, not the source's.
+  const int seed = GENERATE(range(0, 20));
+  CAPTURE(seed);
+  Rng rng(static_cast<std::uint64_t>(seed) + 700000u);
+  const qptest::RandomQpOptions o = drawOptions(rng, seed, 12, 8, 2.0);
+  const QpData<double> qp = qptest::randomFeasibleQp(rng, o);
+  const QpData<double> other = qptest::randomFeasibleQp(rng, o);  // same sizes, other data
+  CAPTURE(qp.n(), qp.m());
+
+  auto source = std::make_unique<mpc::QpSolver<double, Eigen::Dynamic, Eigen::Dynamic>>(
+      qp.n(), qp.m());
+  REQUIRE(source->setHessian(qp.H) == QpStatus::Optimal);
+  REQUIRE(qptest::solveWith(*source, qp) == QpStatus::Optimal);
+  const qptest::SolverOutput expected = qptest::readOutput(*source, QpStatus::Optimal, qp.m());
+  source->setWarmStart(source->activeSet());
+
+  mpc::QpSolver<double> constructed(*source);
+  mpc::QpSolver<double> assigned(1, 0);
+  assigned = *source;
+  // Re-factor the source on other data, then destroy it: neither copy may notice.
+  REQUIRE(source->setHessian(other.H) == QpStatus::Optimal);
+  REQUIRE(qptest::solveWith(*source, other) == QpStatus::Optimal);
+  source.reset();
+
+  for (mpc::QpSolver<double>* copy : {&constructed, &assigned}) {
+    CHECK(copy->numVars() == qp.n());
+    CHECK(copy->solution() == expected.x);
+    REQUIRE(qptest::solveWith(*copy, qp) == QpStatus::Optimal);
+    CHECK(copy->info().warm_started);  // the pending warm start came along
+    CHECK(relativeDistance(copy->solution(), expected.x) <= 1e-10);
+    CHECK(qptest::readOutput(*copy, QpStatus::Optimal, qp.m()).sides == expected.sides);
   }
 }
 

@@ -4,18 +4,10 @@
 #pragma once
 
 #include <mpc/detail/storage.hpp>
-#include <mpc/qp/detail/gram_ldl.hpp>
-#include <mpc/qp/detail/shared_block_product.hpp>
+#include <mpc/qp/detail/qp_core.hpp>
 #include <mpc/qp/qp_types.hpp>
 
-#include <mpc/detail/dense.hpp>
-
 #include <Eigen/Core>
-
-#include <algorithm>
-#include <cmath>
-#include <limits>
-#include <new>
 
 namespace mpc {
 
@@ -65,7 +57,9 @@ namespace mpc {
 /// \tparam NumVars   number of variables n, or Eigen::Dynamic.
 /// \tparam MaxRows   capacity for general rows m, or Eigen::Dynamic.
 /// Matrices too large for Eigen's fixed-size limit are stored dynamically and
-/// allocated once in the constructor.
+/// allocated once in the constructor. The solver owns its storage and runs
+/// detail::QpCore<Scalar> on views of it, so all sizes share one compiled
+/// algorithm; copies are deep and independent.
 template <typename Scalar = double, int NumVars = Eigen::Dynamic, int MaxRows = Eigen::Dynamic>
 class QpSolver {
  public:
@@ -135,123 +129,50 @@ class QpSolver {
   /// iterations, never correctness.
   void setWarmStart(const ActiveSet& active);
 
-  const Vector& solution() const { return x_; }                   ///< x of the last solve
-  const Vector& boundMultipliers() const { return bound_mult_; }  ///< y_bounds (n)
-  const RowVector& rowMultipliers() const { return row_mult_; }   ///< y_rows (first m)
+  const Vector& solution() const { return store_.x; }                   ///< x of the last solve
+  const Vector& boundMultipliers() const { return store_.bound_mult; }  ///< y_bounds (n)
+  const RowVector& rowMultipliers() const { return store_.row_mult; }   ///< y_rows (first m)
   /// Side of every constraint, n bounds then the row capacity (at least one
   /// slot); rows beyond the last solve's m are Inactive.
-  const ActiveSet& activeSet() const { return active_; }
-  QpSide side(int constraint) const { return static_cast<QpSide>(active_(constraint)); }
-  const QpInfo<Scalar>& info() const { return info_; }
-  const HessianMatrix& hessianInverse() const { return hinv_; }   ///< H⁻¹ (after setHessian)
+  const ActiveSet& activeSet() const { return store_.active; }
+  QpSide side(int constraint) const { return static_cast<QpSide>(store_.active(constraint)); }
+  const QpInfo<Scalar>& info() const { return core_.info(); }
+  const HessianMatrix& hessianInverse() const { return store_.hinv; }  ///< H⁻¹ (after setHessian)
 
-  int numVars() const { return n_; }
-  int maxRows() const { return max_m_; }
-  int numRows() const { return m_; }  ///< m of the last solve
+  int numVars() const { return core_.numVars(); }
+  int maxRows() const { return core_.maxRows(); }
+  int numRows() const { return core_.numRows(); }  ///< m of the last solve
+
+  QpSolver(const QpSolver& other);
+  QpSolver& operator=(const QpSolver& other);
 
  private:
-  using WorkVector = detail::Vector<Scalar, NumVars>;  // working-set sized (q ≤ n)
+  static constexpr int row_storage = MaxRows == 0 ? 1 : MaxRows;  // Eigen dislikes n×0
   using IndexVector = detail::Vector<int, NumVars>;
   using SignVector = detail::Vector<signed char, NumVars>;
-  static constexpr int row_storage = MaxRows == 0 ? 1 : MaxRows;  // Eigen dislikes n×0
   using RowFlags = detail::Vector<signed char, row_storage>;
+  using RowMatrix = detail::Matrix<Scalar, NumVars, row_storage>;  // n×m
 
-  template <typename DerivedF, typename DerivedL, typename DerivedU, typename DerivedA,
-            typename DerivedLA, typename DerivedUA>
-  bool loadProblem(const Eigen::MatrixBase<DerivedF>& f, const Eigen::MatrixBase<DerivedL>& lb,
-                   const Eigen::MatrixBase<DerivedU>& ub, const Eigen::MatrixBase<DerivedA>& A,
-                   const Eigen::MatrixBase<DerivedLA>& lA,
-                   const Eigen::MatrixBase<DerivedUA>& uA);
-  QpStatus fail(QpStatus status);
-  QpStatus run(bool directions_given);
-  QpStatus finish(QpStatus status);
+  // What the algorithm (detail::QpCore) works on; each member is described
+  // at the view of the same name there.
+  struct Storage {
+    HessianMatrix hessian, hinv, factor, inverse_by_block;
+    IndexVector order, block_end, position, block_of, next_twin;
+    SignVector has_earlier_twin;
+    Vector f, lb, ub, x_unc, gathered, product, x, bound_mult;
+    RowMatrix at, hinv_at;
+    RowVector la, ua, row_norm, row_value, row_unc, row_mult;
+    RowFlags have_direction;
+    Vector lambda_star, lambda, column, direction;
+    IndexVector ws_constraint;
+    SignVector ws_sign;
+    HessianMatrix ldl_factor;
+    Vector ldl_pivots, ldl_work;
+    ActiveSet active, warm;
+  };
 
-  bool isEquality(int c) const;
-  Scalar activeValue(int c, int sign) const;  // b: the bound held by side `sign`
-  void findBlocks();  // the block-diagonal structure of H
-  void findTwins();   // blocks of H that are equal
-  template <typename DerivedV, typename DerivedOut>
-  void multiplyInverse(const Eigen::MatrixBase<DerivedV>& v,
-                       const Eigen::MatrixBase<DerivedOut>& out) const;  // out = H⁻¹v
-  void ensureDirection(int c);                // H⁻¹a for a general row, once per solve
-  Scalar gram(int c1, int c2) const;          // a₁ᵀ H⁻¹ a₂ without signs
-  Scalar normalValue(int c, const Vector& x) const;  // aᵀx
-  void gramColumn(int c, int sign, WorkVector& column, Scalar& diagonal) const;
-  void gramColumnAt(int position, WorkVector& column, Scalar& diagonal) const;
-  bool tryAdd(int c, int sign, Scalar multiplier);
-  void refactor();
-  bool refactorIfStale();
-  void removeAt(int position);
-  void primalFromMultipliers();
-  bool mostViolated(int& constraint, int& sign);
-
-  int n_ = 0;
-  int max_m_ = 0;
-  int m_ = 0;
-  bool hessian_ready_ = false;
-  bool warm_pending_ = false;
-  int iteration_limit_ = 0;  ///< settings.max_iterations, or the automatic cap
-  int updates_since_rebuild_ = 0;  ///< factor updates since it was last built afresh
-
-  // Cache: depends on H only.
-  HessianMatrix hessian_;  ///< n×n, H as given (lower triangle used)
-  HessianMatrix hinv_;     ///< n×n, H⁻¹; bound–bound Gram entries are its entries
-  HessianMatrix factor_;   ///< n×n, Cholesky factor L (lower triangle), set-up scratch
-  /// n×n: set-up scratch (L⁻¹), then H⁻¹ with the variables reordered block
-  /// by block (order_), so that H⁻¹v costs Σ (block size)² instead of n².
-  HessianMatrix inverse_by_block_;
-  IndexVector order_;      ///< n, variables grouped by block, ascending within each
-  IndexVector block_end_;  ///< one past each block's last position in order_
-  IndexVector position_;   ///< n, each variable's position in order_
-  IndexVector block_of_;   ///< n, each variable's block
-  /// Per block: the next later block with the same H entries (−1: none), and
-  /// whether an earlier one has them; such a group shares one H⁻¹ block.
-  IndexVector next_twin_;
-  SignVector has_earlier_twin_;
-  int num_blocks_ = 1;
-
-  // Problem data of the current solve.
-  Vector f_, lb_, ub_;                           ///< n each
-  // The rows are read through two n×m column views, set by each solve: Aᵀ
-  // (column k is row k of A) and H⁻¹Aᵀ. A view points into the caller's
-  // matrix when its columns lie contiguously in memory (a row-major A, the
-  // planner's case; supplied directions), valid for that call; otherwise at
-  // the copy in at_ or hinv_at_. Copying 3N×m numbers twice per solve was a
-  // fifth of a planner QP at N = 80.
-  using ColumnsView =
-      Eigen::Map<const Eigen::Matrix<Scalar, NumVars, Eigen::Dynamic>, 0, Eigen::OuterStride<>>;
-  template <typename Derived>
-  void view(const Eigen::MatrixBase<Derived>& source,
-            detail::Matrix<Scalar, NumVars, row_storage>& copy, ColumnsView& columns);
-  detail::Matrix<Scalar, NumVars, row_storage> at_;  ///< n×m, Aᵀ when A is not viewed in place
-  static constexpr int view_rows = NumVars == Eigen::Dynamic ? 0 : NumVars;  // until set
-  ColumnsView rows_t_{nullptr, view_rows, 0, Eigen::OuterStride<>(1)};      ///< n×m, Aᵀ
-  ColumnsView directions_{nullptr, view_rows, 0, Eigen::OuterStride<>(1)};  ///< n×m, H⁻¹Aᵀ
-  RowVector la_, ua_;                            ///< m each
-  RowVector row_norm_;                           ///< m, ‖a_k‖
-  detail::Matrix<Scalar, NumVars, row_storage> hinv_at_;  ///< n×m, H⁻¹a_k formed by the solver
-  RowFlags have_direction_;                      ///< m, column k of hinv_at_ is valid
-
-  // Workspace.
-  Vector x_unc_;               ///< n, unconstrained minimiser −H⁻¹f
-  mutable Vector gathered_, product_;  ///< n each, scratch of multiplyInverse()
-  Vector x_;                   ///< n, current primal iterate
-  RowVector row_value_;        ///< m, A x
-  RowVector row_unc_;          ///< m, A x₀ (x₀ the unconstrained minimiser)
-  IndexVector ws_constraint_;  ///< q, constraint number at each working-set position
-  SignVector ws_sign_;         ///< q, side (+1 upper, −1 lower) at each position
-  WorkVector lambda_star_;     ///< q, dual-feasible multipliers of the working set
-  WorkVector lambda_;          ///< q, multipliers that make the working set active
-  WorkVector column_;          ///< q, Gram column of a candidate constraint
-  WorkVector direction_;       ///< q, dependence weights p (G p = column)
-  detail::GramLdl<Scalar, NumVars> ldl_;
-  ActiveSet active_;  ///< side of each constraint in the working set
-  ActiveSet warm_;    ///< pending warm start
-
-  // Solution.
-  Vector bound_mult_;     ///< n
-  RowVector row_mult_;    ///< m
-  QpInfo<Scalar> info_;
+  Storage store_;
+  detail::QpCore<Scalar> core_;
 };
 
 }  // namespace mpc

@@ -2,25 +2,38 @@
 // row when a constraint joins the active set and downdated when one leaves.
 #pragma once
 
-#include <mpc/detail/storage.hpp>
-
 #include <Eigen/Core>
+
+#include <new>
 
 namespace mpc::detail {
 
-/// G = L D Lᵀ with L unit lower triangular, for q ≤ Capacity active
-/// constraints. Appending costs O(q²), removing position k costs O((q−k)²),
-/// solving costs O(q²); nothing allocates after `allocate(capacity)`.
-template <typename Scalar, int Capacity>
+/// G = L D Lᵀ with L unit lower triangular, for q ≤ capacity active
+/// constraints, on storage its owner provides (QpCore's views). Appending
+/// costs O(q²), removing position k costs O((q−k)²), solving costs O(q²);
+/// nothing allocates.
+template <typename Scalar>
 class GramLdl {
  public:
-  using Vector = detail::Vector<Scalar, Capacity>;
+  using Vector = Eigen::Map<Eigen::Matrix<Scalar, Eigen::Dynamic, 1>>;
+  using Factor = Eigen::Map<Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>>;
 
-  void allocate(int capacity) {
-    detail::allocate(l_, capacity, capacity);
-    detail::allocate(d_, capacity, 1);
-    detail::allocate(work_, capacity, 1);
-    size_ = 0;
+  GramLdl() = default;
+  GramLdl(const GramLdl&) = default;  // views still point at the source: bind() follows
+  GramLdl& operator=(const GramLdl&) = delete;  // would copy through the views; see assign()
+
+  /// Points the factor at capacity×capacity storage and the pivots and the
+  /// scratch at capacity-long vectors.
+  template <typename FactorStorage, typename VectorStorage>
+  void bind(FactorStorage& factor, VectorStorage& pivots, VectorStorage& work) {
+    new (&l_) Factor(factor.data(), factor.rows(), factor.cols());
+    new (&d_) Vector(pivots.data(), pivots.size());
+    new (&work_) Vector(work.data(), work.size());
+  }
+  /// Takes the size and pending pivot of `other`, whose storage the caller copies.
+  void assign(const GramLdl& other) {
+    pending_pivot_ = other.pending_pivot_;
+    size_ = other.size_;
   }
 
   int size() const { return size_; }
@@ -102,9 +115,9 @@ class GramLdl {
   }
 
  private:
-  detail::Matrix<Scalar, Capacity, Capacity> l_;  ///< q×q unit lower factor (top-left block)
-  Vector d_;                                      ///< q pivots, all positive
-  Vector work_;                                   ///< scratch: forward solve, update vector
+  Factor l_{nullptr, 0, 0};  ///< q×q unit lower factor (top-left block)
+  Vector d_{nullptr, 0};     ///< q pivots, all positive
+  Vector work_{nullptr, 0};  ///< scratch: forward solve, update vector
   Scalar pending_pivot_ = Scalar(0);
   int size_ = 0;
 };
