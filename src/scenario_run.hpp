@@ -1,6 +1,6 @@
-// The closed loop of one scenario for a compile-time horizon N. Each horizon
-// is instantiated in its own translation unit (scenario_n*.cpp) so that the
-// planners compile in parallel; scenario.cpp dispatches on the run-time N.
+// The closed loop of one scenario for a compile-time horizon N, instantiated
+// once for N = 10, 20, 40 in scenario_run.cpp; scenario.cpp dispatches on the
+// run-time N.
 #pragma once
 
 #include "scenario.hpp"
