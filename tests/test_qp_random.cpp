@@ -466,6 +466,18 @@ TEST_CASE("QP random: equal diagonal blocks of H share one inverse block",
   REQUIRE(qptest::solveWith(solver, qp) == QpStatus::Optimal);
   qptest::checkKkt(qptest::kktResiduals(qp, qptest::readOutput(solver, QpStatus::Optimal, 0)),
                    1e-8);
+  // The reported objective and dual residual use Hx, also formed block by
+  // block (from H reordered like H⁻¹): against the dense product.
+  {
+    const Eigen::VectorXd& x = solver.solution();
+    const Eigen::VectorXd hx = qp.H * x;
+    const double objective = 0.5 * x.dot(hx) + qp.f.dot(x);
+    const double residual = (hx + qp.f + solver.boundMultipliers()).cwiseAbs().maxCoeff();
+    const double scale = 1.0 + qp.f.cwiseAbs().maxCoeff() + hx.cwiseAbs().maxCoeff();
+    CHECK(solver.info().objective == Approx(objective).epsilon(1e-12).margin(1e-12));
+    CHECK(solver.info().dual_residual <= 1e-10 * scale);
+    CHECK(std::abs(solver.info().dual_residual - residual) <= 1e-10 * scale);
+  }
 
   // Rows shaped like obstacle rows: row r touches the first k_r stages only
   // (H⁻¹a then skips the trailing zeros of every block), one of them none.

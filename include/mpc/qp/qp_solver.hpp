@@ -156,7 +156,7 @@ class QpSolver {
   // What the algorithm (detail::QpCore) works on; each member is described
   // at the view of the same name there.
   struct Storage {
-    HessianMatrix hessian, hinv, factor, inverse_by_block;
+    HessianMatrix hessian, hinv, hessian_by_block, inverse_by_block;
     IndexVector order, block_end, position, block_of, next_twin;
     SignVector has_earlier_twin;
     Vector f, lb, ub, x_unc, gathered, product, x, bound_mult;

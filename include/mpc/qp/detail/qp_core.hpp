@@ -95,9 +95,11 @@ class QpCore {
   Scalar activeValue(int c, int sign) const;  // b: the bound held by side `sign`
   void findBlocks();  // the block-diagonal structure of H
   void findTwins();   // blocks of H that are equal
+  // out = Mv for M = H or H⁻¹, given whole and reordered by block.
   template <typename DerivedV, typename DerivedOut>
-  void multiplyInverse(const Eigen::MatrixBase<DerivedV>& v,
-                       const Eigen::MatrixBase<DerivedOut>& out) const;  // out = H⁻¹v
+  void multiplyByBlocks(const MatrixMap& whole, const MatrixMap& by_block,
+                        const Eigen::MatrixBase<DerivedV>& v,
+                        const Eigen::MatrixBase<DerivedOut>& out) const;
   void ensureDirection(int c);                // H⁻¹a for a general row, once per solve
   Scalar gram(int c1, int c2) const;          // a₁ᵀ H⁻¹ a₂ without signs
   Scalar normalValue(int c, const VectorMap& x) const;  // aᵀx
@@ -124,9 +126,11 @@ class QpCore {
   GramLdl<Scalar> ldl_;  ///< views plus its own scalar state
 
   // Views of the storage. Cache: depends on H only.
-  MatrixMap hessian_{nullptr, 0, 0};  ///< n×n, H as given (lower triangle used)
+  MatrixMap hessian_{nullptr, 0, 0};  ///< n×n, H: the lower triangle as given, mirrored
   MatrixMap hinv_{nullptr, 0, 0};     ///< n×n, H⁻¹; bound–bound Gram entries are its entries
-  MatrixMap factor_{nullptr, 0, 0};   ///< n×n, Cholesky factor L (lower triangle), set-up scratch
+  /// n×n: set-up scratch (the Cholesky factor L), then H with the variables
+  /// reordered block by block, for Hx in the residuals.
+  MatrixMap hessian_by_block_{nullptr, 0, 0};
   /// n×n: set-up scratch (L⁻¹), then H⁻¹ with the variables reordered block
   /// by block (order_), so that H⁻¹v costs Σ (block size)² instead of n².
   MatrixMap inverse_by_block_{nullptr, 0, 0};
@@ -151,7 +155,7 @@ class QpCore {
 
   // Workspace.
   VectorMap x_unc_{nullptr, 0};  ///< n, unconstrained minimiser −H⁻¹f
-  mutable VectorMap gathered_{nullptr, 0}, product_{nullptr, 0};  ///< n each, multiplyInverse()
+  mutable VectorMap gathered_{nullptr, 0}, product_{nullptr, 0};  ///< n each, multiplyByBlocks()
   VectorMap x_{nullptr, 0};             ///< n, current primal iterate
   VectorMap row_value_{nullptr, 0};     ///< m, A x
   VectorMap row_unc_{nullptr, 0};       ///< m, A x₀ (x₀ the unconstrained minimiser)
@@ -184,7 +188,7 @@ void QpCore<Scalar>::bind(Storage& s, const QpSettings<Scalar>& settings, int n,
   };
   point(hessian_, s.hessian);
   point(hinv_, s.hinv);
-  point(factor_, s.factor);
+  point(hessian_by_block_, s.hessian_by_block);
   point(inverse_by_block_, s.inverse_by_block);
   point(order_, s.order);
   point(block_end_, s.block_end);
@@ -254,9 +258,15 @@ QpStatus QpCore<Scalar>::setHessian(
     return QpStatus::InvalidInput;
   }
   if (!(scale > Scalar(0))) return QpStatus::NotPositiveDefinite;
-  factor_ = hessian_;
-  if (!detail::choleskyInPlace(factor_)) return QpStatus::NotPositiveDefinite;
-  detail::choleskyInverse(factor_, hinv_, inverse_by_block_);
+  // The lower triangle is the matrix (the Cholesky reads only it); the upper
+  // one becomes its mirror, so that products with H can read whole columns.
+  for (int j = 1; j < n_; ++j) {
+    for (int i = 0; i < j; ++i) hessian_(i, j) = hessian_(j, i);
+  }
+  MatrixMap& factor = hessian_by_block_;  // scratch until findBlocks()
+  factor = hessian_;
+  if (!detail::choleskyInPlace(factor)) return QpStatus::NotPositiveDefinite;
+  detail::choleskyInverse(factor, hinv_, inverse_by_block_);
   // 1-norm condition number ‖H‖₁‖H⁻¹‖₁: beyond the limit, a Cholesky that
   // "succeeded" on a singular matrix would give answers with no valid digits.
   Scalar norm_h = Scalar(0);
@@ -302,7 +312,10 @@ void QpCore<Scalar>::findBlocks() {
   }
   for (int p = 0; p < n_; ++p) {
     position_(order_(p)) = p;
-    for (int r = 0; r < n_; ++r) inverse_by_block_(r, p) = hinv_(order_(r), order_(p));
+    for (int r = 0; r < n_; ++r) {
+      inverse_by_block_(r, p) = hinv_(order_(r), order_(p));
+      hessian_by_block_(r, p) = hessian_(order_(r), order_(p));
+    }
   }
   findTwins();
 }
@@ -339,8 +352,10 @@ void QpCore<Scalar>::findTwins() {
   }
 }
 
-// out = H⁻¹v, block by block when H has more than one block; the blocks of
-// a group of twins (findTwins) are multiplied together, three at a time.
+// out = Mv for M = H⁻¹ (whole: hinv_, by_block: inverse_by_block_) or M = H
+// (hessian_, hessian_by_block_), block by block when H has more than one
+// block; the blocks of a group of twins (findTwins), equal in H and so in
+// H⁻¹, are multiplied together, three at a time.
 // Trailing zeros of v (of each block's part of v) are skipped: an obstacle
 // row at sample i touches only the inputs before i, the first i of each
 // axis. `out` is taken as a const reference so that a column block can be
@@ -348,8 +363,9 @@ void QpCore<Scalar>::findTwins() {
 // alias v.
 template <typename Scalar>
 template <typename DerivedV, typename DerivedOut>
-void QpCore<Scalar>::multiplyInverse(
-    const Eigen::MatrixBase<DerivedV>& v, const Eigen::MatrixBase<DerivedOut>& out_) const {
+void QpCore<Scalar>::multiplyByBlocks(const MatrixMap& whole, const MatrixMap& by_block,
+                                      const Eigen::MatrixBase<DerivedV>& v,
+                                      const Eigen::MatrixBase<DerivedOut>& out_) const {
   auto& out = const_cast<Eigen::MatrixBase<DerivedOut>&>(out_);
   // Length of the leading part of `values` that holds all its non-zeros.
   auto support = [](const auto& values, int length) {
@@ -361,7 +377,7 @@ void QpCore<Scalar>::multiplyInverse(
     if (used == 0) {
       out.setZero();  // Eigen is not given empty products (see the tests' UBSan note)
     } else {
-      out.noalias() = hinv_.leftCols(used) * v.head(used);
+      out.noalias() = whole.leftCols(used) * v.head(used);
     }
     return;
   }
@@ -371,12 +387,12 @@ void QpCore<Scalar>::multiplyInverse(
     const int start = b == 0 ? 0 : block_end_(b - 1);
     const int size = block_end_(b) - start;
     if (size == 1) {
-      product_(start) = inverse_by_block_(start, start) * gathered_(start);
+      product_(start) = by_block(start, start) * gathered_(start);
       continue;
     }
-    const Eigen::Index stride = inverse_by_block_.outerStride();
-    const Scalar* shared = inverse_by_block_.data() + start * stride + start;
-    // The group's blocks, up to three at a time, against the first one's H⁻¹.
+    const Eigen::Index stride = by_block.outerStride();
+    const Scalar* shared = by_block.data() + start * stride + start;
+    // The group's blocks, up to three at a time, against the first one's block.
     for (int member = b; member >= 0;) {
       const Scalar* rhs[3];
       Scalar* result[3];
@@ -394,7 +410,7 @@ void QpCore<Scalar>::multiplyInverse(
           product_.segment(at, size).setZero();
         } else {
           product_.segment(at, size).noalias() =
-              inverse_by_block_.block(start, start, size, used) * gathered_.segment(at, used);
+              by_block.block(start, start, size, used) * gathered_.segment(at, used);
         }
       } else if (count == 2) {
         detail::sharedBlockProduct<2>(shared, stride, size, used, rhs, result);
@@ -547,7 +563,7 @@ void QpCore<Scalar>::ensureDirection(int c) {
   if (c < n_) return;  // a bound's H⁻¹e_i is a column of H⁻¹
   const int k = c - n_;
   if (have_direction_(k)) return;
-  multiplyInverse(rows_t_.col(k), hinv_at_.col(k));
+  multiplyByBlocks(hinv_, inverse_by_block_, rows_t_.col(k), hinv_at_.col(k));
   have_direction_(k) = 1;
 }
 
@@ -731,7 +747,7 @@ bool QpCore<Scalar>::refactorIfStale() {
 
 template <typename Scalar>
 QpStatus QpCore<Scalar>::run(bool directions_given) {
-  multiplyInverse(f_, x_unc_);
+  multiplyByBlocks(hinv_, inverse_by_block_, f_, x_unc_);
   x_unc_ = -x_unc_;
   if (m_ > 0) row_unc_.head(m_).noalias() = rows_t_.transpose() * x_unc_;
   ldl_.clear();
@@ -877,7 +893,7 @@ QpStatus QpCore<Scalar>::finish(QpStatus status) {
   info_.active_constraints = q;
   if (settings_->compute_residuals) {
     // Reuse x_unc_ as scratch: it is not needed after the solve.
-    x_unc_.noalias() = hessian_.template selfadjointView<Eigen::Lower>() * x_;
+    multiplyByBlocks(hessian_, hessian_by_block_, x_, x_unc_);
     info_.objective = Scalar(0.5) * x_.dot(x_unc_) + f_.dot(x_);
     x_unc_ += f_ + bound_mult_;
     if (m_ > 0) x_unc_.noalias() += rows_t_ * row_mult_.head(m_);

@@ -23,7 +23,7 @@ QpSolver<Scalar, NumVars, MaxRows>::QpSolver(int num_vars, int max_rows) {
   const int n = num_vars;
   const int m = std::max(max_rows, 1);  // storage for at least one row keeps Eigen's vector shapes
   Storage& s = store_;
-  for (auto* a : {&s.hessian, &s.hinv, &s.factor, &s.inverse_by_block, &s.ldl_factor}) {
+  for (auto* a : {&s.hessian, &s.hinv, &s.hessian_by_block, &s.inverse_by_block, &s.ldl_factor}) {
     detail::allocate(*a, n, n);
   }
   for (auto* v : {&s.order, &s.block_end, &s.position, &s.block_of, &s.next_twin,
