@@ -5,8 +5,8 @@
 // size of solver then runs the same compiled code. A planner instantiates
 // two solvers per horizon, and a program often several horizons: compiling
 // this code once instead of per size cuts the compile time of each further
-// planner by 60 %, for 7 % of the paper's planner step at run time (sizes
-// were run-time values inside the loops already; README, Performance).
+// planner by 60 %, at no measurable cost at run time (sizes were run-time
+// values inside the loops already; README, Performance).
 #pragma once
 
 #include <mpc/detail/dense.hpp>
