@@ -112,10 +112,11 @@ class QpCore {
   void primalFromMultipliers();
   bool mostViolated(int& constraint, int& sign);
 
-  // Scalar state (assign() copies exactly these).
+  // Set by bind(): the owner's settings and the sizes.
   const QpSettings<Scalar>* settings_ = nullptr;
   int n_ = 0;
   int max_m_ = 0;
+  // Scalar state of the solves (assign() copies exactly these).
   int m_ = 0;
   bool hessian_ready_ = false;
   bool warm_pending_ = false;
@@ -229,8 +230,6 @@ void QpCore<Scalar>::bind(Storage& s, const QpSettings<Scalar>& settings, int n,
 
 template <typename Scalar>
 void QpCore<Scalar>::assign(const QpCore& other) {
-  n_ = other.n_;
-  max_m_ = other.max_m_;
   m_ = other.m_;
   hessian_ready_ = other.hessian_ready_;
   warm_pending_ = other.warm_pending_;
