@@ -34,8 +34,8 @@ enum class Feed {
 // The planner's warm start for the next step (planner_impl.hpp, solveHard):
 // bounds move one stage forward (the last stage repeats); with Feed::Planner a
 // row takes the side that the row of the same sphere and absolute time had.
-template <int n, typename ActiveSet>
-void shiftedActiveSet(const ActiveSet& last, const mpc::bench::RecordedQp& before,
+template <int n, typename Last, typename ActiveSet>
+void shiftedActiveSet(const Last& last, const mpc::bench::RecordedQp& before,
                       const mpc::bench::RecordedQp& now, bool with_rows, ActiveSet& warm) {
   for (int i = 0; i < n; ++i) warm(i) = last(i < n - 3 ? i + 3 : i);
   for (int r = 0; r < n; ++r) warm(n + r) = 0;
@@ -62,7 +62,6 @@ void BM_PaperQp(benchmark::State& state) {
   constexpr int n = 3 * N;
   const RecordedRun& rec = run<N, Obstacles>();
   auto solver = std::make_unique<mpc::QpSolver<double, n, n>>();
-  solver->settings.compute_residuals = false;
   solver->setHessian(rec.hessian);
   typename mpc::QpSolver<double, n, n>::ActiveSet warm;
   warm.setZero(solver->activeSet().size());
@@ -87,8 +86,8 @@ void BM_PaperQp(benchmark::State& state) {
     row_upper.head(m) = qp.row_upper;
     const auto t0 = std::chrono::steady_clock::now();
     if (How == Feed::Planner) {
-      solver->solve(gradient, rec.lower, rec.upper, rows_t.leftCols(m).transpose(),
-                    row_lower.head(m), row_upper.head(m), directions.leftCols(m));
+      solver->solveWithDirections(gradient, rec.lower, rec.upper, rows_t.leftCols(m).transpose(),
+                                  row_lower.head(m), row_upper.head(m), directions.leftCols(m));
     } else {
       solver->solve(gradient, rec.lower, rec.upper, rows_t.leftCols(m).transpose(),
                     row_lower.head(m), row_upper.head(m));

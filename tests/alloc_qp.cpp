@@ -120,7 +120,7 @@ TEST_CASE("QP alloc: fixed-size 60x4 solver (the paper's N = 20)", "[qp][alloc]"
   const std::vector<QpProblem> tracking = readProblems("lemniscate-tracking.qpseq");
   const QpProblem infeasible = makeInfeasible(obstacle[40]);
   using Solver = mpc::QpSolver<double, 60, 4>;
-  static_assert(Solver::HessianMatrix::RowsAtCompileTime == 60, "60x60 fits Eigen's fixed limit");
+  static_assert(Solver::workspaceBytes(60, 4) <= 128 * 1024, "the workspace lives in the object");
   Solver solver;
 
   // setHessian of the fixed-size type allocates nothing either.
@@ -157,7 +157,7 @@ TEST_CASE("QP alloc: fixed-size 60x4 solver (the paper's N = 20)", "[qp][alloc]"
     const QpProblem& p = obstacle[k];
     const Eigen::VectorXd& x_ref = *p.x;
     NoMalloc guard;
-    given[k].status = solver.solve(p.f, p.lb, p.ub, p.A, p.lA, p.uA, directions[k]);
+    given[k].status = solver.solveWithDirections(p.f, p.lb, p.ub, p.A, p.lA, p.uA, directions[k]);
     given[k].error = (solver.solution() - x_ref).cwiseAbs().maxCoeff();
   }
   checkOutcomes(given, false);
@@ -194,9 +194,8 @@ TEST_CASE("QP alloc: dynamic solver allocates only in its constructor", "[qp][al
 
 TEST_CASE("QP alloc: 150x4 solver beyond Eigen's fixed-size limit", "[qp][alloc]") {
   using Solver = mpc::QpSolver<double, 150, 4>;
-  // 150·150 doubles exceed EIGEN_STACK_ALLOCATION_LIMIT: H is stored dynamically.
-  static_assert(Solver::HessianMatrix::RowsAtCompileTime == Eigen::Dynamic,
-                "the 150x150 Hessian is stored dynamically");
+  // Beyond 128 KiB the workspace is allocated once, by the constructor.
+  static_assert(Solver::workspaceBytes(150, 4) > 128 * 1024, "the workspace is on the heap");
   qptest::Rng rng(2024);
   qptest::RandomQpOptions o;
   o.n = 150;

@@ -1,9 +1,11 @@
 // Helpers shared by the QP solver tests: a seeded generator of feasible (and of
 // deliberately infeasible) strictly convex QPs, a KKT checker, and a brute-force
-// solver that enumerates active sets for tiny problems.
+// solver that enumerates active sets for tiny problems (the oracle's).
 #pragma once
 
 #include <mpc/qp/qp_solver.hpp>
+
+#include "qp_oracle.hpp"
 
 #include <catch2/catch.hpp>
 
@@ -411,117 +413,37 @@ struct BruteForceResult {
   bool feasible = false;  ///< some KKT point was found (⇔ the QP is feasible)
   VectorX<double> x;
   double objective = kInf;
-  int candidates = 0;  ///< active sets whose KKT system was solved
 };
 
-/// Solves a tiny QP (n ≤ ~5, n + m ≤ ~9) exactly by enumeration: for every
-/// linearly independent set W of at most n constraint sides (each constraint
-/// out, at its lower or at its upper side; an equality out or held), solve
-///     [H  N_Wᵀ] [x]   [−f ]
-///     [N_W  0 ] [y] = [b_W]
-/// and keep x when it is primal feasible and y has the right signs. By
-/// Carathéodory's theorem some independent W certifies the (unique) optimum
-/// whenever the QP is feasible, so "no candidate" means "infeasible".
+/// Solves a tiny QP (n ≤ ~6, n + m ≤ ~12) exactly by enumerating its active
+/// sets in long double (qporacle::enumerate, tolerances `tol`). By
+/// Carathéodory's theorem some independent set certifies the (unique)
+/// optimum whenever the QP is feasible, so "no candidate" means "infeasible".
 inline BruteForceResult bruteForce(const QpData<double>& qp, double tol = 1e-9) {
-  const int n = qp.n();
-  const int m = qp.m();
-  const int nc = n + m;
-  auto normal = [&](int c) {
-    VectorX<double> a = VectorX<double>::Zero(n);
-    if (c < n) {
-      a(c) = 1.0;
-    } else {
-      a = qp.A.row(c - n).transpose();
-    }
-    return a;
-  };
-  auto lower = [&](int c) { return c < n ? qp.lb(c) : qp.lA(c - n); };
-  auto upper = [&](int c) { return c < n ? qp.ub(c) : qp.uA(c - n); };
-
+  const qporacle::Problem p = qporacle::makeProblem(qp.H, qp.f, qp.lb, qp.ub, qp.A, qp.lA, qp.uA);
+  const qporacle::Enumeration e = qporacle::enumerate(p, tol, tol, 0x1p-52);
   BruteForceResult best;
-  std::vector<int> choice(static_cast<std::size_t>(nc), 0);
-  // Each leaf of the recursion is one choice of sides.
-  auto evaluate = [&]() {
-    std::vector<int> members;
-    for (int c = 0; c < nc; ++c) {
-      if (choice[static_cast<std::size_t>(c)] != 0) members.push_back(c);
-    }
-    const int q = static_cast<int>(members.size());
-    MatrixX<double> N(q, n);
-    VectorX<double> b(q);
-    for (int i = 0; i < q; ++i) {
-      const int c = members[static_cast<std::size_t>(i)];
-      N.row(i) = normal(c).transpose();
-      b(i) = choice[static_cast<std::size_t>(c)] > 0 ? upper(c) : lower(c);
-    }
-    if (q > 0) {
-      Eigen::FullPivLU<MatrixX<double>> rank_check(N);
-      rank_check.setThreshold(1e-10);
-      if (rank_check.rank() < q) return;
-    }
-    MatrixX<double> kkt = MatrixX<double>::Zero(n + q, n + q);
-    kkt.topLeftCorner(n, n) = qp.H;
-    kkt.topRightCorner(n, q) = N.transpose();
-    kkt.bottomLeftCorner(q, n) = N;
-    VectorX<double> rhs(n + q);
-    rhs.head(n) = -qp.f;
-    rhs.tail(q) = b;
-    const VectorX<double> sol = Eigen::FullPivLU<MatrixX<double>>(kkt).solve(rhs);
-    ++best.candidates;
-    const VectorX<double> x = sol.head(n);
-    const VectorX<double> y = sol.tail(q);
-    if (!x.allFinite() || !y.allFinite()) return;
-    const double y_scale = 1.0 + (q > 0 ? y.cwiseAbs().maxCoeff() : 0.0);
-    for (int i = 0; i < q; ++i) {
-      const int c = members[static_cast<std::size_t>(i)];
-      if (lower(c) == upper(c)) continue;  // equality: any sign
-      const int side = choice[static_cast<std::size_t>(c)];
-      if (side > 0 && y(i) < -tol * y_scale) return;
-      if (side < 0 && y(i) > tol * y_scale) return;
-    }
-    for (int c = 0; c < nc; ++c) {
-      const double v = normal(c).dot(x);
-      const double lo = lower(c);
-      const double hi = upper(c);
-      const double scale =
-          1.0 + (std::isfinite(lo) ? std::abs(lo) : 0.0) + (std::isfinite(hi) ? std::abs(hi) : 0.0);
-      if (v < lo - tol * scale || v > hi + tol * scale) return;
-    }
-    const double obj = objective(qp, x);
-    if (!best.feasible || obj < best.objective) {
-      best.feasible = true;
-      best.objective = obj;
-      best.x = x;
-    }
-  };
-  // Depth-first over constraints; `count` active sides so far (at most n).
-  auto recurse = [&](auto& self, int c, int count) -> void {
-    if (c == nc) {
-      evaluate();
-      return;
-    }
-    choice[static_cast<std::size_t>(c)] = 0;
-    self(self, c + 1, count);
-    if (count == n) return;
-    const double lo = lower(c);
-    const double hi = upper(c);
-    if (lo == hi) {
-      choice[static_cast<std::size_t>(c)] = 1;
-      self(self, c + 1, count + 1);
-    } else {
-      if (std::isfinite(lo)) {
-        choice[static_cast<std::size_t>(c)] = -1;
-        self(self, c + 1, count + 1);
-      }
-      if (std::isfinite(hi)) {
-        choice[static_cast<std::size_t>(c)] = 1;
-        self(self, c + 1, count + 1);
-      }
-    }
-    choice[static_cast<std::size_t>(c)] = 0;
-  };
-  recurse(recurse, 0, 0);
+  best.feasible = e.feasible;
+  if (e.feasible) {
+    best.x = e.x.cast<double>();
+    best.objective = static_cast<double>(e.objective);
+  }
   return best;
+}
+
+/// The solver's test data as a problem of these tests (any type with the
+/// fields H, f, lb, ub, A, lA, uA, such as mpc::sim::QpProblem).
+template <typename Problem>
+QpData<double> toQpData(const Problem& p) {
+  QpData<double> qp;
+  qp.H = p.H;
+  qp.f = p.f;
+  qp.lb = p.lb;
+  qp.ub = p.ub;
+  qp.A = p.A;
+  qp.lA = p.lA;
+  qp.uA = p.uA;
+  return qp;
 }
 
 }  // namespace qptest

@@ -237,13 +237,14 @@ TEST_CASE("QP bad input: wrong sizes", "[qp][bad-input]") {
   SECTION("vectors of the wrong size") {
     const std::string which = GENERATE(as<std::string>{}, "f short", "f long", "lb short",
                                        "ub long", "A columns", "lA short", "uA long");
+    const Mat wide = Mat::Zero(2, 4);
     CAPTURE(which);
     QpStatus status = QpStatus::NotRun;
     if (which == "f short") status = solver.solve(v2, p.lb, p.ub, p.A, p.lA, p.uA);
     if (which == "f long") status = solver.solve(v4, p.lb, p.ub, p.A, p.lA, p.uA);
     if (which == "lb short") status = solver.solve(p.f, v2, p.ub, p.A, p.lA, p.uA);
     if (which == "ub long") status = solver.solve(p.f, p.lb, v4, p.A, p.lA, p.uA);
-    if (which == "A columns") status = solver.solve(p.f, p.lb, p.ub, Mat::Zero(2, 4), p.lA, p.uA);
+    if (which == "A columns") status = solver.solve(p.f, p.lb, p.ub, wide, p.lA, p.uA);
     if (which == "lA short") status = solver.solve(p.f, p.lb, p.ub, p.A, r1, p.uA);
     if (which == "uA long") status = solver.solve(p.f, p.lb, p.ub, p.A, p.lA, r3);
     checkRefused(solver, status, QpStatus::InvalidInput);
@@ -279,18 +280,18 @@ TEST_CASE("QP bad input: caller-supplied row directions", "[qp][bad-input][direc
   mpc::QpSolver<double> solver(3, 2);
   REQUIRE(solver.setHessian(p.H) == QpStatus::Optimal);
   Mat directions = p.H.llt().solve(p.A.transpose());
-  REQUIRE(solver.solve(p.f, p.lb, p.ub, p.A, p.lA, p.uA, directions) == QpStatus::Optimal);
+  REQUIRE(solver.solveWithDirections(p.f, p.lb, p.ub, p.A, p.lA, p.uA, directions) == QpStatus::Optimal);
   const Mat wrong_rows = Mat::Zero(2, 2);
   const Mat wrong_cols = Mat::Zero(3, 1);
-  checkRefused(solver, solver.solve(p.f, p.lb, p.ub, p.A, p.lA, p.uA, wrong_rows),
+  checkRefused(solver, solver.solveWithDirections(p.f, p.lb, p.ub, p.A, p.lA, p.uA, wrong_rows),
                QpStatus::InvalidInput);
-  checkRefused(solver, solver.solve(p.f, p.lb, p.ub, p.A, p.lA, p.uA, wrong_cols),
+  checkRefused(solver, solver.solveWithDirections(p.f, p.lb, p.ub, p.A, p.lA, p.uA, wrong_cols),
                QpStatus::InvalidInput);
   directions(1, 1) = kNaN;
-  checkRefused(solver, solver.solve(p.f, p.lb, p.ub, p.A, p.lA, p.uA, directions),
+  checkRefused(solver, solver.solveWithDirections(p.f, p.lb, p.ub, p.A, p.lA, p.uA, directions),
                QpStatus::InvalidInput);
   directions(1, 1) = kInf;
-  checkRefused(solver, solver.solve(p.f, p.lb, p.ub, p.A, p.lA, p.uA, directions),
+  checkRefused(solver, solver.solveWithDirections(p.f, p.lb, p.ub, p.A, p.lA, p.uA, directions),
                QpStatus::InvalidInput);
 }
 

@@ -26,17 +26,7 @@ std::string dataPath(const std::string& relative) {
   return std::string(MPC_TEST_DATA_DIR) + "/" + relative;
 }
 
-qptest::QpData<double> toQpData(const QpProblem& p) {
-  qptest::QpData<double> qp;
-  qp.H = p.H;
-  qp.f = p.f;
-  qp.lb = p.lb;
-  qp.ub = p.ub;
-  qp.A = p.A;
-  qp.lA = p.lA;
-  qp.uA = p.uA;
-  return qp;
-}
+using qptest::toQpData;
 
 /// Replays a closed-loop sequence with `solver`: cold, or warm from the
 /// previous problem's active set shifted one MPC stage (3 bound entries).

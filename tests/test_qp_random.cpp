@@ -88,14 +88,6 @@ TEST_CASE("QP random: feasible problems satisfy KKT (double)", "[qp][random]") {
   CHECK(info.active_constraints == active);
   CHECK(active <= o.n);
 
-  // Without residuals the objective comes from the multipliers instead.
-  mpc::QpSolver<double> lean(qp.n(), qp.m());
-  lean.settings.compute_residuals = false;
-  REQUIRE(lean.setHessian(qp.H) == QpStatus::Optimal);
-  REQUIRE(qptest::solveWith(lean, qp) == QpStatus::Optimal);
-  CHECK(lean.info().objective ==
-        Approx(objective).epsilon(1e-8).margin(1e-8 * (1.0 + qp.f.cwiseAbs().maxCoeff())));
-  CHECK(relativeDistance(lean.solution(), out.x) <= 1e-12);
 }
 
 TEST_CASE("QP random: feasible problems satisfy KKT (float)", "[qp][random][float]") {
@@ -369,7 +361,7 @@ TEST_CASE("QP random: caller-supplied row directions give the same answer",
   REQUIRE(plain.setHessian(qp.H) == QpStatus::Optimal);
   REQUIRE(given.setHessian(qp.H) == QpStatus::Optimal);
   REQUIRE(qptest::solveWith(plain, qp) == QpStatus::Optimal);
-  REQUIRE(given.solve(qp.f, qp.lb, qp.ub, qp.A, qp.lA, qp.uA, directions) == QpStatus::Optimal);
+  REQUIRE(given.solveWithDirections(qp.f, qp.lb, qp.ub, qp.A, qp.lA, qp.uA, directions) == QpStatus::Optimal);
   CHECK(relativeDistance(given.solution(), plain.solution()) <= 1e-10);
   qptest::checkKkt(qptest::kktResiduals(qp, qptest::readOutput(given, QpStatus::Optimal, qp.m())),
                    1e-8);
@@ -377,11 +369,11 @@ TEST_CASE("QP random: caller-supplied row directions give the same answer",
 
 TEST_CASE("QP random: rows read in place or copied give the same answer",
           "[qp][random][layout]") {
-  // The solver reads a row-major A (or the transpose of column-major rows, the
-  // planner's storage) and column-major directions in place, and copies
-  // anything else (a column-major A, expressions). The arithmetic is the same,
-  // so the answers must agree to the last bit, and the caller's matrices must
-  // come back unchanged.
+  // The solver reads every stored A in place: contiguous rows (a row-major A,
+  // or the transpose of column-major rows, the planner's storage) by rows, a
+  // column-major A by columns. The contiguous layouts run the same arithmetic,
+  // so they agree to the last bit; the column-major one sums in another order
+  // and agrees to rounding. The caller's matrices must come back unchanged.
   const int seed = GENERATE(range(0, 24));
   CAPTURE(seed);
   Rng rng(static_cast<std::uint64_t>(seed) + 700000u);
@@ -401,8 +393,11 @@ TEST_CASE("QP random: rows read in place or copied give the same answer",
 
   mpc::QpSolver<double> solver(qp.n(), qp.m());
   REQUIRE(solver.setHessian(qp.H) == QpStatus::Optimal);
-  REQUIRE(qptest::solveWith(solver, qp) == QpStatus::Optimal);  // copied, column-major
+  REQUIRE(qptest::solveWith(solver, qp) == QpStatus::Optimal);  // column-major, by columns
+  const Eigen::VectorXd by_columns = solver.solution();
+  REQUIRE(solver.solve(qp.f, qp.lb, qp.ub, a_row_major, qp.lA, qp.uA) == QpStatus::Optimal);
   const Eigen::VectorXd reference = solver.solution();
+  CHECK(relativeDistance(by_columns, reference) <= 1e-10);
   qptest::checkKkt(qptest::kktResiduals(qp, qptest::readOutput(solver, QpStatus::Optimal, qp.m())),
                    1e-8);
   auto agrees = [&](QpStatus status) {
@@ -412,9 +407,8 @@ TEST_CASE("QP random: rows read in place or copied give the same answer",
   agrees(solver.solve(qp.f, qp.lb, qp.ub, a_row_major, qp.lA, qp.uA));
   agrees(solver.solve(qp.f, qp.lb, qp.ub, a_transposed.transpose(), qp.lA, qp.uA));
   agrees(solver.solve(qp.f, qp.lb, qp.ub, a_store.leftCols(qp.m()).transpose(), qp.lA, qp.uA));
-  agrees(solver.solve(qp.f, qp.lb, qp.ub, qp.A * 1.0, qp.lA, qp.uA));  // an expression
-  // Directions: in place, in a larger buffer, and as an expression (copied).
-  const QpStatus given = solver.solve(qp.f, qp.lb, qp.ub, a_row_major, qp.lA, qp.uA, directions);
+  // Directions: in place, and in a larger buffer.
+  const QpStatus given = solver.solveWithDirections(qp.f, qp.lb, qp.ub, a_row_major, qp.lA, qp.uA, directions);
   REQUIRE(given == QpStatus::Optimal);
   const Eigen::VectorXd with_directions = solver.solution();
   CHECK(relativeDistance(with_directions, reference) <= 1e-10);
@@ -422,9 +416,8 @@ TEST_CASE("QP random: rows read in place or copied give the same answer",
     REQUIRE(status == QpStatus::Optimal);
     CHECK(solver.solution() == with_directions);
   };
-  agrees_given(solver.solve(qp.f, qp.lb, qp.ub, a_store.leftCols(qp.m()).transpose(), qp.lA,
-                            qp.uA, d_store.leftCols(qp.m())));
-  agrees_given(solver.solve(qp.f, qp.lb, qp.ub, qp.A, qp.lA, qp.uA, directions * 1.0));
+  agrees_given(solver.solveWithDirections(qp.f, qp.lb, qp.ub, a_store.leftCols(qp.m()).transpose(),
+                                          qp.lA, qp.uA, d_store.leftCols(qp.m())));
   CHECK(a_store.rightCols(3).isConstant(7.0));
   CHECK(d_store.rightCols(3).isConstant(-5.0));
   CHECK(a_store.leftCols(qp.m()) == a_transposed);
@@ -493,7 +486,7 @@ TEST_CASE("QP random: equal diagonal blocks of H share one inverse block",
   const Eigen::MatrixXd directions = qp.H.llt().solve(qp.A.transpose());
   mpc::QpSolver<double> with_rows(n, m);
   REQUIRE(with_rows.setHessian(qp.H) == QpStatus::Optimal);
-  REQUIRE(with_rows.solve(qp.f, qp.lb, qp.ub, qp.A, qp.lA, qp.uA, directions) ==
+  REQUIRE(with_rows.solveWithDirections(qp.f, qp.lb, qp.ub, qp.A, qp.lA, qp.uA, directions) ==
           QpStatus::Optimal);
   const Eigen::VectorXd given = with_rows.solution();
   REQUIRE(qptest::solveWith(with_rows, qp) == QpStatus::Optimal);

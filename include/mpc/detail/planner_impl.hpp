@@ -107,8 +107,10 @@ ConfigIssue Planner<N, Scalar, MaxObstacles>::factor() {
   soft_hessian.topLeftCorner(num_inputs, num_inputs) = cost_.hessian;
   soft_hessian(num_inputs, num_inputs) = config_.slack_weight;
   if (soft_.setHessian(soft_hessian) != QpStatus::Optimal) return ConfigIssue::Hessian;
-  detail::multiply(hard_.hessianInverse(), prediction_.position_from_input.transpose(),
-                   hinv_phi_t_);
+  for (Eigen::Index j = 0; j < prediction_.position_from_input.rows(); ++j) {
+    hard_.multiplyByHessianInverse(prediction_.position_from_input.row(j).transpose(),
+                                   hinv_phi_t_.col(j));
+  }
   return ConfigIssue::None;
 }
 
@@ -465,8 +467,8 @@ bool Planner<N, Scalar, MaxObstacles>::solveHard(bool warm) {
     hard_.setWarmStart(warm_);
   }
   const QpStatus status =
-      hard_.solve(gradient_, lower_, upper_, rows_t_.leftCols(m).transpose(), row_lower_.head(m),
-                  row_upper_.head(m), row_directions_.leftCols(m));
+      hard_.solveWithDirections(gradient_, lower_, upper_, rows_t_.leftCols(m).transpose(),
+                                row_lower_.head(m), row_upper_.head(m), row_directions_.leftCols(m));
   ++result_.qp_solves;
   result_.qp = hard_.info();
   if (status != QpStatus::Optimal) return false;
@@ -488,8 +490,9 @@ bool Planner<N, Scalar, MaxObstacles>::solveSoft() {
   soft_directions_.topLeftCorner(num_inputs, m) = row_directions_.leftCols(m);
   soft_directions_.row(num_inputs).head(m).setConstant(Scalar(1) / config_.slack_weight);
   const QpStatus status =
-      soft_.solve(soft_gradient_, soft_lower_, soft_upper_, soft_rows_t_.leftCols(m).transpose(),
-                  row_lower_.head(m), row_upper_.head(m), soft_directions_.leftCols(m));
+      soft_.solveWithDirections(soft_gradient_, soft_lower_, soft_upper_,
+                                soft_rows_t_.leftCols(m).transpose(), row_lower_.head(m),
+                                row_upper_.head(m), soft_directions_.leftCols(m));
   ++result_.qp_solves;
   result_.qp = soft_.info();
   if (status != QpStatus::Optimal) return false;

@@ -1,13 +1,16 @@
 // The bundled dense QP solver: a dual active-set method on the Gram matrix of
-// the active constraints in the H⁻¹ metric, with H factored once and reused.
+// the active constraints in the H⁻¹ metric, with H factored once and reused,
+// and every answer verified before it is called Optimal.
 // DESIGN.md §3; the MPC uses it for the step QP of paper eq. 19.
 #pragma once
 
-#include <mpc/detail/storage.hpp>
 #include <mpc/qp/detail/qp_core.hpp>
+#include <mpc/qp/detail/qp_workspace.hpp>
 #include <mpc/qp/qp_types.hpp>
 
 #include <Eigen/Core>
+
+#include <type_traits>
 
 namespace mpc {
 
@@ -36,43 +39,56 @@ namespace mpc {
 ///   - otherwise takes λ, forms x = x₀ − H⁻¹N_Wᵀλ and adds the most violated
 ///     constraint; a constraint linearly dependent on W instead shifts
 ///     multiplier weight onto itself until some member of W leaves, and when
-///     none can leave the problem is primal infeasible.
+///     none can leave the shift is a dual ray: the problem is infeasible if
+///     the ray passes its test (QpStatus::Infeasible), else the constraint is
+///     set aside for the verification to judge.
 /// The dual objective never decreases, so no phase one is needed. This is the
-/// scheme of Goldfarb–Idnani and of DAQP (Arnström et al., 2022), written for
-/// what the MPC hands over: H fixed over many solves, bounds handled as bounds
-/// (their Gram entries are entries of H⁻¹, precomputed), few general rows, and
-/// an unconstrained minimiser that is usually feasible (then a solve costs
-/// one n×n mat-vec and a pass over the constraints).
+/// scheme of Goldfarb–Idnani and of DAQP (Arnström et al., 2022). Where steps
+/// of length zero repeat (degenerate vertices), Bland's smallest-index rule
+/// picks the entering and leaving constraints, which rules out cycling.
+///
+/// Verification. A candidate optimum is tested at the returned x with the
+/// exact formulas documented at QpStatus (every constraint, the working set's
+/// included, multipliers' signs, stationarity with the true H). If a test
+/// fails, Newton steps on the working set's KKT system refine x and y, and a
+/// constraint that the refined point violates re-enters the iteration; what
+/// still fails is Inaccurate or NumericalError, never Optimal.
 ///
 /// Cost per solve: O(n²) for x₀, O(n²) for each general row that enters W,
-/// O(q·n + m·n + q²) per active-set change with q active constraints. When H
-/// is block diagonal up to a reordering of the variables (the MPC's H with
-/// per-axis weights splits into x, y and z), the two O(n²) products cost
-/// Σ (block size)² instead: a third of n² for three blocks; blocks that are
-/// equal (the same weights on every axis) share one H⁻¹ block, which is then
-/// read once for all of them.
-/// After construction nothing allocates and nothing throws.
+/// O(q·n + m·n + q²) per active-set change with q active constraints, plus one
+/// O(n²) product with H⁻¹ per change while general rows are in W (none when
+/// the caller gives their directions), and O(n² + m·n) for the verification.
+/// When H is block diagonal up to a reordering of the variables (the MPC's H
+/// with per-axis weights splits into x, y and z), the O(n²) products cost
+/// Σ (block size)² instead; blocks that are equal (the same weights on every
+/// axis) share one H⁻¹ block, read once for all of them.
+///
+/// Memory: one workspace of workspaceBytes(n, m) bytes (formula at
+/// detail::QpWorkspaceSize), inside the object when the sizes are template
+/// constants and it takes at most 128 KiB, else allocated once by the
+/// constructor. After construction nothing allocates and nothing throws;
+/// copies are plain copies of that workspace.
 ///
 /// \tparam Scalar    float or double.
 /// \tparam NumVars   number of variables n, or Eigen::Dynamic.
 /// \tparam MaxRows   capacity for general rows m, or Eigen::Dynamic.
-/// Matrices too large for Eigen's fixed-size limit are stored dynamically and
-/// allocated once in the constructor. The solver owns its storage and runs
-/// detail::QpCore<Scalar> on views of it, so all sizes share one compiled
-/// algorithm; copies are deep and independent.
 template <typename Scalar = double, int NumVars = Eigen::Dynamic, int MaxRows = Eigen::Dynamic>
 class QpSolver {
+  static constexpr bool fixed_sizes = NumVars != Eigen::Dynamic && MaxRows != Eigen::Dynamic;
+
  public:
   /// Capacity of the constraint numbering: n bounds then MaxRows rows.
-  static constexpr int max_constraints =
-      (NumVars == Eigen::Dynamic || MaxRows == Eigen::Dynamic) ? Eigen::Dynamic
-                                                               : NumVars + (MaxRows == 0 ? 1 : MaxRows);
+  static constexpr int max_constraints = fixed_sizes ? NumVars + MaxRows : Eigen::Dynamic;
 
-  using Vector = detail::Vector<Scalar, NumVars>;                     ///< n
-  using HessianMatrix = detail::Matrix<Scalar, NumVars, NumVars>;     ///< n×n
-  using RowVector = detail::Vector<Scalar, (MaxRows == 0 ? 1 : MaxRows)>;  ///< m (≥ 1 stored)
+  /// Workspace bytes of a solver with n variables and room for m rows.
+  static constexpr long workspaceBytes(long n, long m) {
+    return detail::QpLayout(n, m).size().bytes(static_cast<long>(sizeof(Scalar)));
+  }
+
+  using VectorView = Eigen::Map<const Eigen::Matrix<Scalar, Eigen::Dynamic, 1>>;  ///< results
   /// Side of each constraint (a QpSide value), bounds first then rows.
-  using ActiveSet = detail::Vector<signed char, max_constraints>;
+  using ActiveSet = Eigen::Matrix<signed char, max_constraints, 1>;
+  using ActiveSetView = Eigen::Map<const Eigen::Matrix<signed char, Eigen::Dynamic, 1>>;
 
   /// Fixed sizes: n = NumVars and room for MaxRows rows.
   QpSolver();
@@ -97,82 +113,102 @@ class QpSolver {
 
   /// Solves with bounds and m = A.rows() ≤ maxRows() general rows.
   ///
-  /// A row-major A (or the transpose of column-major storage that holds the
-  /// rows as columns, as the planner keeps them) is read in place during the
-  /// call; any other A is copied first. Either way the result is the same.
+  /// A is read in place during the call, so it must be stored: a matrix, a
+  /// map, a block or a transpose of one (a row-major A, or the transpose of
+  /// column-major storage that holds the rows as columns, is read fastest).
+  /// f, lb, ub, lA and uA may be any expressions.
   ///
-  /// On Optimal, solution() is the minimiser. On Infeasible or IterationLimit
-  /// it is the last (finite) iterate, which may violate constraints. On
-  /// InvalidInput or NotPositiveDefinite it is zero. A pending warm start is
-  /// consumed.
+  /// On Optimal, solution() is the verified minimiser; on Inaccurate the best
+  /// point found. On Infeasible, the limits or NumericalError it is the last
+  /// finite iterate, which may violate constraints; on InvalidInput or
+  /// NotPositiveDefinite it is zero. A pending warm start is consumed.
   template <typename DerivedF, typename DerivedL, typename DerivedU, typename DerivedA,
             typename DerivedLA, typename DerivedUA>
   QpStatus solve(const Eigen::MatrixBase<DerivedF>& f, const Eigen::MatrixBase<DerivedL>& lb,
                  const Eigen::MatrixBase<DerivedU>& ub, const Eigen::MatrixBase<DerivedA>& A,
                  const Eigen::MatrixBase<DerivedLA>& lA, const Eigen::MatrixBase<DerivedUA>& uA);
 
-  /// As above, with the caller's H⁻¹Aᵀ (n×m) for the rows. A row entering the
-  /// active set then costs O(n) instead of an O(n²) product with H⁻¹ — worth
-  /// it when rows come from a structure whose H⁻¹-image is precomputed, as
-  /// the planner's obstacle rows are. The result is the same either way.
-  /// Column-major directions are read in place during the call.
+  /// Expert call: as solve(), with the caller's H⁻¹Aᵀ (n×m, contiguous
+  /// columns, read in place) for the rows. A row entering the active set then
+  /// costs O(n) instead of a product with H⁻¹ — worth it when rows come from a
+  /// structure whose H⁻¹-image is precomputed, as the planner's obstacle rows
+  /// are. The solver trusts these columns for its steps; the verification
+  /// uses H itself, so wrong directions give a non-Optimal status, never a
+  /// wrong Optimal. InvalidInput when the columns are not contiguous.
   template <typename DerivedF, typename DerivedL, typename DerivedU, typename DerivedA,
             typename DerivedLA, typename DerivedUA, typename DerivedD>
-  QpStatus solve(const Eigen::MatrixBase<DerivedF>& f, const Eigen::MatrixBase<DerivedL>& lb,
-                 const Eigen::MatrixBase<DerivedU>& ub, const Eigen::MatrixBase<DerivedA>& A,
-                 const Eigen::MatrixBase<DerivedLA>& lA, const Eigen::MatrixBase<DerivedUA>& uA,
-                 const Eigen::MatrixBase<DerivedD>& row_directions);
+  QpStatus solveWithDirections(const Eigen::MatrixBase<DerivedF>& f,
+                               const Eigen::MatrixBase<DerivedL>& lb,
+                               const Eigen::MatrixBase<DerivedU>& ub,
+                               const Eigen::MatrixBase<DerivedA>& A,
+                               const Eigen::MatrixBase<DerivedLA>& lA,
+                               const Eigen::MatrixBase<DerivedUA>& uA,
+                               const Eigen::MatrixBase<DerivedD>& row_directions);
 
-  /// Starts the next solve from `active` (for example the previous solve's
-  /// activeSet(), shifted one MPC stage). Constraints that are dependent or
-  /// out of range for the next problem are skipped; a wrong guess costs
-  /// iterations, never correctness.
-  void setWarmStart(const ActiveSet& active);
+  /// Starts the next solve from `active` (n + maxRows() sides, for example
+  /// the previous solve's activeSet(), shifted one MPC stage). Constraints
+  /// that are dependent or out of range for the next problem are skipped; a
+  /// wrong guess costs iterations, never correctness. InvalidInput (and no
+  /// warm start) for a wrong length.
+  template <typename DerivedS>
+  QpStatus setWarmStart(const Eigen::MatrixBase<DerivedS>& active);
 
-  const Vector& solution() const { return store_.x; }                   ///< x of the last solve
-  const Vector& boundMultipliers() const { return store_.bound_mult; }  ///< y_bounds (n)
-  const RowVector& rowMultipliers() const { return store_.row_mult; }   ///< y_rows (first m)
-  /// Side of every constraint, n bounds then the row capacity (at least one
-  /// slot); rows beyond the last solve's m are Inactive.
-  const ActiveSet& activeSet() const { return store_.active; }
-  QpSide side(int constraint) const { return static_cast<QpSide>(store_.active(constraint)); }
-  const QpInfo<Scalar>& info() const { return core_.info(); }
-  const HessianMatrix& hessianInverse() const { return store_.hinv; }  ///< H⁻¹ (after setHessian)
+  /// out = H⁻¹v for a vector of n (after setHessian; InvalidInput before, or
+  /// for wrong sizes). Costs Σ (block size)².
+  template <typename DerivedV, typename DerivedOut>
+  QpStatus multiplyByHessianInverse(const Eigen::MatrixBase<DerivedV>& v,
+                                    const Eigen::MatrixBase<DerivedOut>& out);
 
-  int numVars() const { return core_.numVars(); }
-  int maxRows() const { return core_.maxRows(); }
-  int numRows() const { return core_.numRows(); }  ///< m of the last solve
+  VectorView solution() const { return scalars(detail::kX, numVars()); }  ///< x of the last solve
+  VectorView boundMultipliers() const {  ///< y_bounds (n)
+    return scalars(detail::kBoundMultipliers, numVars());
+  }
+  /// y_rows: maxRows() entries, the last solve's m first, zero beyond.
+  VectorView rowMultipliers() const {
+    return VectorView(workspace_.scalar + layout().rowVector(detail::kRowMultipliers), maxRows());
+  }
+  /// Side of every constraint, n bounds then maxRows() rows; rows beyond the
+  /// last solve's m are Inactive.
+  ActiveSetView activeSet() const {
+    return ActiveSetView(workspace_.sign + layout().activeSigns(), numVars() + maxRows());
+  }
+  QpSide side(int constraint) const { return static_cast<QpSide>(activeSet()(constraint)); }
+  const QpInfo<Scalar>& info() const { return state_.info; }
 
-  QpSolver(const QpSolver& other);
-  QpSolver& operator=(const QpSolver& other);
+  int numVars() const { return state_.n; }
+  int maxRows() const { return state_.max_m; }
+  int numRows() const { return state_.m; }  ///< m of the last solve
 
  private:
-  static constexpr int row_storage = MaxRows == 0 ? 1 : MaxRows;  // Eigen dislikes n×0
-  using IndexVector = detail::Vector<int, NumVars>;
-  using SignVector = detail::Vector<signed char, NumVars>;
-  using RowFlags = detail::Vector<signed char, row_storage>;
-  using RowMatrix = detail::Matrix<Scalar, NumVars, row_storage>;  // n×m
+  static constexpr long fixed_bytes = fixed_sizes ? workspaceBytes(NumVars, MaxRows) : 0;
+  static constexpr bool inline_workspace = fixed_sizes && fixed_bytes <= 128 * 1024;
+  static constexpr detail::QpWorkspaceSize fixed_size =
+      detail::QpLayout(fixed_sizes ? NumVars : 0, fixed_sizes ? MaxRows : 0).size();
+  using Workspace =
+      std::conditional_t<inline_workspace,
+                         detail::InlineWorkspace<Scalar, fixed_size.scalars, fixed_size.indices,
+                                                 fixed_size.signs>,
+                         detail::HeapWorkspace<Scalar>>;
 
-  // What the algorithm (detail::QpCore) works on; each member is described
-  // at the view of the same name there.
-  struct Storage {
-    HessianMatrix hessian, hinv, hessian_by_block, inverse_by_block;
-    IndexVector order, block_end, position, block_of, next_twin;
-    SignVector has_earlier_twin;
-    Vector f, lb, ub, x_unc, gathered, product, x, bound_mult;
-    RowMatrix at, hinv_at;
-    RowVector la, ua, row_norm, row_value, row_unc, row_mult;
-    RowFlags have_direction;
-    Vector lambda_star, lambda, column, direction;
-    IndexVector ws_constraint;
-    SignVector ws_sign;
-    HessianMatrix ldl_factor;
-    Vector ldl_pivots, ldl_work;
-    ActiveSet active, warm;
-  };
+  detail::QpLayout layout() const { return detail::QpLayout(state_.n, state_.max_m); }
+  VectorView scalars(detail::QpVector slot, int size) const {
+    return VectorView(workspace_.scalar + layout().vector(slot), size);
+  }
+  detail::QpCore<Scalar> core() {
+    return detail::QpCore<Scalar>(state_, settings, workspace_.scalar, workspace_.index,
+                                  workspace_.sign);
+  }
+  template <typename DerivedA>
+  static detail::RowsAccess<Scalar> rowsOf(const Eigen::MatrixBase<DerivedA>& A);
+  template <typename DerivedF, typename DerivedL, typename DerivedU, typename DerivedA,
+            typename DerivedLA, typename DerivedUA>
+  QpStatus solveImpl(const Eigen::MatrixBase<DerivedF>& f, const Eigen::MatrixBase<DerivedL>& lb,
+                     const Eigen::MatrixBase<DerivedU>& ub, const Eigen::MatrixBase<DerivedA>& A,
+                     const Eigen::MatrixBase<DerivedLA>& lA, const Eigen::MatrixBase<DerivedUA>& uA,
+                     const Scalar* directions, Eigen::Index direction_stride, bool directions_ok);
 
-  Storage store_;
-  detail::QpCore<Scalar> core_;
+  detail::QpState<Scalar> state_;
+  Workspace workspace_;
 };
 
 }  // namespace mpc

@@ -1,70 +1,58 @@
-// LDLᵀ factor of the active set's Gram matrix G = A_W H⁻¹ A_Wᵀ, grown by one
+// LDLᵀ factor of the active set's Gram matrix G = N_W H⁻¹ N_Wᵀ, grown by one
 // row when a constraint joins the active set and downdated when one leaves.
 #pragma once
 
-#include <Eigen/Core>
-
-#include <new>
+#include <cmath>
 
 namespace mpc::detail {
 
-/// G = L D Lᵀ with L unit lower triangular, for q ≤ capacity active
-/// constraints, on storage its owner provides (QpCore's views). Appending
-/// costs O(q²), removing position k costs O((q−k)²), solving costs O(q²);
-/// nothing allocates.
+/// Number of scalars the strictly lower part of a q×q unit lower factor
+/// takes when packed by rows: row i holds L(i, 0 … i−1) at offset i(i−1)/2.
+constexpr long packedLowerSize(long q) { return q * (q - 1) / 2; }
+
+/// G = L D Lᵀ with L unit lower triangular, for q ≤ capacity constraints, on
+/// storage its owner provides: L packed by rows (packedLowerSize(capacity)),
+/// D and a scratch vector (capacity each); the size lives with the owner too,
+/// so that the owner's state copies as plain data. Appending costs O(q²),
+/// removing position k costs O((q−k)²), solving costs O(q²); nothing
+/// allocates.
 template <typename Scalar>
 class GramLdl {
  public:
-  using Vector = Eigen::Map<Eigen::Matrix<Scalar, Eigen::Dynamic, 1>>;
-  using Factor = Eigen::Map<Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>>;
-
-  GramLdl() = default;
-  GramLdl(const GramLdl&) = default;  // views still point at the source: bind() follows
-  GramLdl& operator=(const GramLdl&) = delete;  // would copy through the views; see assign()
-
-  /// Points the factor at capacity×capacity storage and the pivots and the
-  /// scratch at capacity-long vectors.
-  template <typename FactorStorage, typename VectorStorage>
-  void bind(FactorStorage& factor, VectorStorage& pivots, VectorStorage& work) {
-    new (&l_) Factor(factor.data(), factor.rows(), factor.cols());
-    new (&d_) Vector(pivots.data(), pivots.size());
-    new (&work_) Vector(work.data(), work.size());
-  }
-  /// Takes the size and pending pivot of `other`, whose storage the caller copies.
-  void assign(const GramLdl& other) {
-    pending_pivot_ = other.pending_pivot_;
-    size_ = other.size_;
-  }
+  GramLdl(Scalar* lower, Scalar* pivots, Scalar* work, int& size, Scalar& pending)
+      : l_(lower), d_(pivots), work_(work), size_(size), pending_(pending) {}
 
   int size() const { return size_; }
   void clear() { size_ = 0; }
+  Scalar pivot(int i) const { return d_[i]; }
 
   /// Tentatively appends a constraint with Gram column `g` (its products with
   /// the q current ones, in order) and diagonal `g_cc`. Returns the new pivot
   /// d = g_cc − gᵀG⁻¹g, the squared distance of the constraint from the span of
   /// the current ones. The row is kept only if `commit()` follows.
-  Scalar tryAppend(const Vector& g, Scalar g_cc) {
+  Scalar tryAppend(const Scalar* g, Scalar g_cc) {
     const int q = size_;
-    // Forward substitution L y = g; then l = D⁻¹ y and d = g_cc − lᵀ y.
+    // Forward substitution L y = g by rows; then l = D⁻¹ y and d = g_cc − lᵀ y.
+    for (int i = 0; i < q; ++i) {
+      const Scalar* row = l_ + packedLowerSize(i);
+      Scalar y = g[i];
+      for (int j = 0; j < i; ++j) y -= row[j] * work_[j];
+      work_[i] = y;
+    }
+    Scalar* new_row = l_ + packedLowerSize(q);
     Scalar pivot = g_cc;
     for (int i = 0; i < q; ++i) {
-      Scalar y = g(i);
-      for (int j = 0; j < i; ++j) y -= l_(i, j) * work_(j);
-      work_(i) = y;
+      const Scalar li = work_[i] / d_[i];
+      new_row[i] = li;
+      pivot -= li * work_[i];
     }
-    for (int i = 0; i < q; ++i) {
-      const Scalar li = work_(i) / d_(i);
-      l_(q, i) = li;
-      pivot -= li * work_(i);
-    }
-    pending_pivot_ = pivot;
+    pending_ = pivot;
     return pivot;
   }
 
   /// Keeps the row prepared by the last `tryAppend()`.
   void commit() {
-    d_(size_) = pending_pivot_;
-    l_(size_, size_) = Scalar(1);
+    d_[size_] = pending_;
     ++size_;
   }
 
@@ -73,53 +61,58 @@ class GramLdl {
   /// term d_k l lᵀ that column k carried (a positive LDLᵀ update, stable).
   void remove(int k) {
     const int q = size_;
-    Scalar alpha = d_(k);
-    for (int i = k + 1; i < q; ++i) work_(i) = l_(i, k);
-    // Shift rows k+1… up and columns k+1… left.
+    Scalar alpha = d_[k];
+    // Row i > k moves to i − 1 without its entry k. Its new place ends where
+    // its old one starts, so moving in ascending order overwrites nothing
+    // still to be read.
     for (int i = k + 1; i < q; ++i) {
-      for (int j = 0; j < k; ++j) l_(i - 1, j) = l_(i, j);
-      for (int j = k + 1; j <= i; ++j) l_(i - 1, j - 1) = l_(i, j);
-      d_(i - 1) = d_(i);
-      work_(i - 1) = work_(i);
+      const Scalar* from = l_ + packedLowerSize(i);
+      Scalar* to = l_ + packedLowerSize(i - 1);
+      work_[i - 1] = from[k];
+      for (int j = 0; j < k; ++j) to[j] = from[j];
+      for (int j = k + 1; j < i; ++j) to[j - 1] = from[j];
+      d_[i - 1] = d_[i];
     }
     --size_;
     // Rank-one update of the trailing block (rows/cols k … q−2).
     for (int j = k; j < size_; ++j) {
-      const Scalar p = work_(j);
-      const Scalar d_new = d_(j) + alpha * p * p;
+      const Scalar p = work_[j];
+      const Scalar d_new = d_[j] + alpha * p * p;
       const Scalar beta = p * alpha / d_new;
-      alpha = d_(j) * alpha / d_new;
-      d_(j) = d_new;
+      alpha = d_[j] * alpha / d_new;
+      d_[j] = d_new;
       for (int r = j + 1; r < size_; ++r) {
-        work_(r) -= p * l_(r, j);
-        l_(r, j) += beta * work_(r);
+        Scalar& l_rj = l_[packedLowerSize(r) + j];
+        work_[r] -= p * l_rj;
+        l_rj += beta * work_[r];
       }
     }
   }
 
   /// Solves G x = b for the first q entries (b and x may alias).
-  void solve(const Vector& b, Vector& x) const {
+  void solve(const Scalar* b, Scalar* x) const {
     const int q = size_;
-    // Forward by columns (contiguous in l_), backward by dot products.
-    if (&x != &b) x.head(q) = b.head(q);
-    for (int j = 0; j < q; ++j) {
-      const Scalar xj = x(j);
-      for (int i = j + 1; i < q; ++i) x(i) -= l_(i, j) * xj;
+    // Forward by rows (contiguous), backward by rows as updates.
+    for (int i = 0; i < q; ++i) {
+      const Scalar* row = l_ + packedLowerSize(i);
+      Scalar y = b[i];
+      for (int j = 0; j < i; ++j) y -= row[j] * x[j];
+      x[i] = y;
     }
-    for (int i = 0; i < q; ++i) x(i) /= d_(i);
-    for (int i = q - 1; i >= 0; --i) {
-      Scalar y = x(i);
-      for (int j = i + 1; j < q; ++j) y -= l_(j, i) * x(j);
-      x(i) = y;
+    for (int i = 0; i < q; ++i) x[i] /= d_[i];
+    for (int i = q - 1; i > 0; --i) {
+      const Scalar* row = l_ + packedLowerSize(i);
+      const Scalar xi = x[i];
+      for (int j = 0; j < i; ++j) x[j] -= row[j] * xi;
     }
   }
 
  private:
-  Factor l_{nullptr, 0, 0};  ///< q×q unit lower factor (top-left block)
-  Vector d_{nullptr, 0};     ///< q pivots, all positive
-  Vector work_{nullptr, 0};  ///< scratch: forward solve, update vector
-  Scalar pending_pivot_ = Scalar(0);
-  int size_ = 0;
+  Scalar* l_;
+  Scalar* d_;
+  Scalar* work_;
+  int& size_;
+  Scalar& pending_;
 };
 
 }  // namespace mpc::detail

@@ -1,16 +1,12 @@
 // The algorithm of mpc::QpSolver (see <mpc/qp/qp_solver.hpp> for the method
-// and the contract), written once per scalar type on run-time-sized views of
-// storage that the solver owns. QpSolver<Scalar, NumVars, MaxRows> holds the
-// matrices, fixed-size where they fit, and points a QpCore at them; every
-// size of solver then runs the same compiled code. A planner instantiates
-// two solvers per horizon, and a program often several horizons: compiling
-// this code once instead of per size cuts the compile time of each further
-// planner by 60 %, at no measurable cost at run time (sizes were run-time
-// values inside the loops already; README, Performance).
+// and the contract), written once per scalar type. A QpCore is a short-lived
+// view: each call of the solver forms one over its workspace and its state
+// (qp_workspace.hpp), so every size of solver runs the same compiled code
+// and the solver itself copies as plain data.
 #pragma once
 
-#include <mpc/detail/dense.hpp>
 #include <mpc/qp/detail/gram_ldl.hpp>
+#include <mpc/qp/detail/qp_workspace.hpp>
 #include <mpc/qp/detail/shared_block_product.hpp>
 #include <mpc/qp/qp_types.hpp>
 
@@ -19,266 +15,282 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <new>
-#include <type_traits>
 
 namespace mpc::detail {
+
+/// True when every entry is finite: x − x is 0 for finite x and NaN for ±Inf
+/// and NaN, so the sum is exactly 0 only then (and cannot overflow). A sum
+/// vectorises; an entry-by-entry test does not.
+template <typename Derived>
+bool allFiniteSum(const Eigen::MatrixBase<Derived>& m) {
+  using Scalar = typename Derived::Scalar;
+  if (m.size() == 0) return true;
+  return (m - m).sum() == Scalar(0);
+}
+
+/// How the general rows are read: row k of A, entry j, is at
+/// data[k·row_stride + j·col_stride] (the caller's matrix, valid for one call).
+template <typename Scalar>
+struct RowsAccess {
+  const Scalar* data = nullptr;
+  Eigen::Index row_stride = 0;
+  Eigen::Index col_stride = 1;
+};
 
 template <typename Scalar>
 class QpCore {
  public:
-  template <typename T>
-  using VectorOf = Eigen::Map<Eigen::Matrix<T, Eigen::Dynamic, 1>>;
-  using VectorMap = VectorOf<Scalar>;
-  using MatrixMap = Eigen::Map<Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>>;
-  using IndexMap = VectorOf<int>;
-  using SignMap = VectorOf<signed char>;
+  using VectorX = Eigen::Matrix<Scalar, Eigen::Dynamic, 1>;
+  using MatrixX = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
+  using VectorMap = Eigen::Map<VectorX>;
+  using ConstVectorMap = Eigen::Map<const VectorX>;
+  using MatrixMap = Eigen::Map<MatrixX>;
 
-  QpCore() = default;
-  QpCore(const QpCore&) = default;  // views still point at the source: bind() follows
-  QpCore& operator=(const QpCore&) = delete;  // would copy through the views; see assign()
-
-  /// Points every view at `storage` (QpSolver's Storage, sized n and m ≥ 1)
-  /// and reads settings from `settings`. Called at construction and after a copy.
-  template <typename Storage>
-  void bind(Storage& storage, const QpSettings<Scalar>& settings, int n, int max_m);
-  /// Takes the scalar state of `other`, whose storage the caller copies.
-  void assign(const QpCore& other);
+  QpCore(QpState<Scalar>& state, const QpSettings<Scalar>& settings, Scalar* scalars, int* indices,
+         signed char* signs);
 
   template <typename DerivedH>
   QpStatus setHessian(const Eigen::MatrixBase<DerivedH>& hessian);
-  template <typename DerivedF, typename DerivedL, typename DerivedU>
-  QpStatus solve(const Eigen::MatrixBase<DerivedF>& f, const Eigen::MatrixBase<DerivedL>& lb,
-                 const Eigen::MatrixBase<DerivedU>& ub);
-  template <typename DerivedF, typename DerivedL, typename DerivedU, typename DerivedA,
-            typename DerivedLA, typename DerivedUA>
-  QpStatus solve(const Eigen::MatrixBase<DerivedF>& f, const Eigen::MatrixBase<DerivedL>& lb,
-                 const Eigen::MatrixBase<DerivedU>& ub, const Eigen::MatrixBase<DerivedA>& A,
-                 const Eigen::MatrixBase<DerivedLA>& lA, const Eigen::MatrixBase<DerivedUA>& uA);
-  template <typename DerivedF, typename DerivedL, typename DerivedU, typename DerivedA,
-            typename DerivedLA, typename DerivedUA, typename DerivedD>
-  QpStatus solve(const Eigen::MatrixBase<DerivedF>& f, const Eigen::MatrixBase<DerivedL>& lb,
-                 const Eigen::MatrixBase<DerivedU>& ub, const Eigen::MatrixBase<DerivedA>& A,
-                 const Eigen::MatrixBase<DerivedLA>& lA, const Eigen::MatrixBase<DerivedUA>& uA,
-                 const Eigen::MatrixBase<DerivedD>& row_directions);
-  /// The next solve starts from the active set in the storage's `warm`.
-  void armWarmStart() { warm_pending_ = true; }
 
-  const QpInfo<Scalar>& info() const { return info_; }
-  int numVars() const { return n_; }
-  int maxRows() const { return max_m_; }
-  int numRows() const { return m_; }
+  /// Solves with the problem data already copied into the workspace (f, lb,
+  /// ub, lA, uA: loadVectors) and the rows read through `rows`;
+  /// `directions` (column k = H⁻¹a_k, column stride `direction_stride`) or
+  /// null.
+  QpStatus solve(int m, RowsAccess<Scalar> rows, const Scalar* directions,
+                 Eigen::Index direction_stride);
+  /// Copies the vectors of a problem into the workspace; false on a size error.
+  template <typename DerivedF, typename DerivedL, typename DerivedU, typename DerivedLA,
+            typename DerivedUA>
+  bool loadVectors(const Eigen::MatrixBase<DerivedF>& f, const Eigen::MatrixBase<DerivedL>& lb,
+                   const Eigen::MatrixBase<DerivedU>& ub, const Eigen::MatrixBase<DerivedLA>& lA,
+                   const Eigen::MatrixBase<DerivedUA>& uA);
+  /// Refuses a solve before it starts (sizes, no Hessian): zero answer.
+  QpStatus refuse(QpStatus status);
+
+  /// out = H⁻¹v (length n each, no aliasing).
+  void multiplyByInverse(const Scalar* v, Scalar* out);
 
  private:
-  // The rows are read through two n×m column views, set by each solve: Aᵀ
-  // (column k is row k of A) and H⁻¹Aᵀ. A view points into the caller's
-  // matrix when its columns lie contiguously in memory (a row-major A, the
-  // planner's case; supplied directions), valid for that call; otherwise at
-  // the copy in at_ or hinv_at_. Copying 3N×m numbers twice per solve was a
-  // fifth of a planner QP at N = 80.
-  using ColumnsView = Eigen::Map<const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>, 0,
-                                 Eigen::OuterStride<>>;
+  // ---- set-up
+  void findBlocks(const MatrixMap& h);
+  void findTwins();
+  int blockStart(int b) const { return b == 0 ? 0 : block_end_[b - 1]; }
+  long packedColumn(int j) const { return static_cast<long>(j) * n_ - static_cast<long>(j) * (j - 1) / 2; }
+  Scalar hessianEntry(int i, int j) const {  // block order, either triangle
+    return i >= j ? hessian_[packedColumn(j) + (i - j)] : hessian_[packedColumn(i) + (j - i)];
+  }
+  Scalar& inverse(int p, int r) const { return hinv_[p + static_cast<long>(r) * n_]; }
 
-  template <typename DerivedF, typename DerivedL, typename DerivedU, typename DerivedA,
-            typename DerivedLA, typename DerivedUA>
-  bool loadProblem(const Eigen::MatrixBase<DerivedF>& f, const Eigen::MatrixBase<DerivedL>& lb,
-                   const Eigen::MatrixBase<DerivedU>& ub, const Eigen::MatrixBase<DerivedA>& A,
-                   const Eigen::MatrixBase<DerivedLA>& lA,
-                   const Eigen::MatrixBase<DerivedUA>& uA);
-  template <typename Derived>
-  void view(const Eigen::MatrixBase<Derived>& source, MatrixMap& copy, ColumnsView& columns);
-  QpStatus fail(QpStatus status);
-  QpStatus run(bool directions_given);
-  QpStatus finish(QpStatus status);
+  // ---- products
+  void multiplyByBlocks(const Scalar* v, Scalar* out);
+  void multiplyByHessian(const Scalar* x, Scalar* hx, Scalar* magnitude);
+  Scalar rowDot(int k, const Scalar* v) const;
+  Scalar rowMagnitude(int k, const Scalar* v) const;  // Σ_j |a_kj v_j|
+  Scalar rowMaxAbs(int k) const;                      // ‖a_k‖∞
+  void rowAxpy(int k, Scalar weight, Scalar* out) const;
+  void rowMagnitudeAxpy(int k, Scalar weight, Scalar* out) const;  // out += weight·|a_k|
+  void rowsTimes(const Scalar* v, Scalar* out) const;
 
-  bool isEquality(int c) const;
-  Scalar activeValue(int c, int sign) const;  // b: the bound held by side `sign`
-  void findBlocks();  // the block-diagonal structure of H
-  void findTwins();   // blocks of H that are equal
-  // out = Mv for M = H or H⁻¹, given whole and reordered by block.
-  template <typename DerivedV, typename DerivedOut>
-  void multiplyByBlocks(const MatrixMap& whole, const MatrixMap& by_block,
-                        const Eigen::MatrixBase<DerivedV>& v,
-                        const Eigen::MatrixBase<DerivedOut>& out) const;
-  void ensureDirection(int c);                // H⁻¹a for a general row, once per solve
-  Scalar gram(int c1, int c2) const;          // a₁ᵀ H⁻¹ a₂ without signs
-  Scalar normalValue(int c, const VectorMap& x) const;  // aᵀx
-  void gramColumn(int c, int sign, VectorMap& column, Scalar& diagonal) const;
-  void gramColumnAt(int position, VectorMap& column, Scalar& diagonal) const;
-  bool tryAdd(int c, int sign, Scalar multiplier);
-  void refactor();
-  bool refactorIfStale();
+  // ---- the active-set method
+  bool isEquality(int c) const {
+    return c < n_ ? lb_[c] == ub_[c] : la_[c - n_] == ua_[c - n_];
+  }
+  Scalar activeValue(int c, int sign) const {
+    if (c < n_) return sign > 0 ? ub_[c] : lb_[c];
+    return sign > 0 ? ua_[c - n_] : la_[c - n_];
+  }
+  Scalar normalNorm(int c) const { return c < n_ ? Scalar(1) : row_norm_[c - n_]; }
+  Scalar normalValue(int c, const Scalar* x) const { return c < n_ ? x[c] : rowDot(c - n_, x); }
+  Scalar normalMagnitude(int c, const Scalar* x) const {
+    return c < n_ ? std::abs(x[c]) : rowMagnitude(c - n_, x);
+  }
+  const Scalar* candidateDirection(int c);  // H⁻¹N_c in the variables' order
+  void gramColumn(int c, int sign, int count, Scalar& diagonal);  // against positions < count
+  bool tryAdd(int c, int sign, Scalar multiplier, bool relaxed = false);
   void removeAt(int position);
+  QpStatus rebuild();  // the factor afresh; Optimal when done
   void primalFromMultipliers();
   bool mostViolated(int& constraint, int& sign);
+  bool provesInfeasible(int c, int sign);
+  Scalar verify(bool may_refine);  // sets wrong_sign_ (−1: none)
+  void refine();
+  void setMultipliers();
+  QpStatus iterate();
+  QpStatus finish(QpStatus status);
+  bool countIteration() { return ++info_.iterations <= iteration_limit_; }
+  void noteStep(Scalar length) {
+    if (length > Scalar(0)) return;
+    if (++degenerate_steps_ > n_ + m_) smallest_index_rule_ = true;
+  }
+  static Scalar ratio(Scalar measured, Scalar allowance) {
+    if (!(measured > Scalar(0))) return Scalar(0);
+    const Scalar r = measured / allowance;
+    return r < std::numeric_limits<Scalar>::max() ? r : std::numeric_limits<Scalar>::max();
+  }
 
-  // Set by bind(): the owner's settings and the sizes.
-  const QpSettings<Scalar>* settings_ = nullptr;
-  int n_ = 0;
-  int max_m_ = 0;
-  // Scalar state of the solves (assign() copies exactly these).
-  int m_ = 0;
-  bool hessian_ready_ = false;
-  bool warm_pending_ = false;
-  int iteration_limit_ = 0;  ///< settings.max_iterations, or the automatic cap
-  int updates_since_rebuild_ = 0;  ///< factor updates since it was last built afresh
-  int num_blocks_ = 1;
-  QpInfo<Scalar> info_;
-  GramLdl<Scalar> ldl_;  ///< views plus its own scalar state
+  QpState<Scalar>& state_;
+  const QpSettings<Scalar>& settings_;
+  QpInfo<Scalar>& info_;
+  GramLdl<Scalar> ldl_;
+  const int n_;
+  const int max_m_;
+  int m_;
 
-  // Views of the storage. Cache: depends on H only.
-  MatrixMap hessian_{nullptr, 0, 0};  ///< n×n, H: the lower triangle as given, mirrored
-  MatrixMap hinv_{nullptr, 0, 0};     ///< n×n, H⁻¹; bound–bound Gram entries are its entries
-  /// n×n: set-up scratch (the Cholesky factor L), then H with the variables
-  /// reordered block by block, for Hx in the residuals.
-  MatrixMap hessian_by_block_{nullptr, 0, 0};
-  /// n×n: set-up scratch (L⁻¹), then H⁻¹ with the variables reordered block
-  /// by block (order_), so that H⁻¹v costs Σ (block size)² instead of n².
-  MatrixMap inverse_by_block_{nullptr, 0, 0};
-  IndexMap order_{nullptr, 0};      ///< n, variables grouped by block, ascending within each
-  IndexMap block_end_{nullptr, 0};  ///< one past each block's last position in order_
-  IndexMap position_{nullptr, 0};   ///< n, each variable's position in order_
-  IndexMap block_of_{nullptr, 0};   ///< n, each variable's block
-  /// Per block: the next later block with the same H entries (−1: none), and
-  /// whether an earlier one has them; such a group shares one H⁻¹ block.
-  IndexMap next_twin_{nullptr, 0};
-  SignMap has_earlier_twin_{nullptr, 0};
+  // Scalars (QpLayout): H⁻¹ and H in block order, then the vectors.
+  Scalar* hinv_;
+  Scalar* hessian_;
+  Scalar *f_, *lb_, *ub_, *x_unc_, *x_, *bound_mult_, *gathered_, *product_;
+  Scalar *lambda_star_, *lambda_, *column_, *direction_, *candidate_, *scratch_a_, *scratch_b_;
+  Scalar *la_, *ua_, *row_norm_, *row_value_, *row_unc_, *row_mult_;
+  // Indices.
+  int *order_, *block_end_, *position_, *block_of_, *next_twin_, *ws_constraint_, *group_;
+  // Signs.
+  signed char *has_earlier_twin_, *ws_sign_, *active_, *warm_, *aside_;
 
-  // Problem data of the current solve.
-  VectorMap f_{nullptr, 0}, lb_{nullptr, 0}, ub_{nullptr, 0};  ///< n each
-  MatrixMap at_{nullptr, 0, 0};  ///< n×m, Aᵀ when A is not viewed in place
-  ColumnsView rows_t_{nullptr, 0, 0, Eigen::OuterStride<>(1)};      ///< n×m, Aᵀ
-  ColumnsView directions_{nullptr, 0, 0, Eigen::OuterStride<>(1)};  ///< n×m, H⁻¹Aᵀ
-  VectorMap la_{nullptr, 0}, ua_{nullptr, 0};  ///< m each
-  VectorMap row_norm_{nullptr, 0};             ///< m, ‖a_k‖
-  MatrixMap hinv_at_{nullptr, 0, 0};           ///< n×m, H⁻¹a_k formed by the solver
-  SignMap have_direction_{nullptr, 0};         ///< m, column k of hinv_at_ is valid
-
-  // Workspace.
-  VectorMap x_unc_{nullptr, 0};  ///< n, unconstrained minimiser −H⁻¹f
-  mutable VectorMap gathered_{nullptr, 0}, product_{nullptr, 0};  ///< n each, multiplyByBlocks()
-  VectorMap x_{nullptr, 0};             ///< n, current primal iterate
-  VectorMap row_value_{nullptr, 0};     ///< m, A x
-  VectorMap row_unc_{nullptr, 0};       ///< m, A x₀ (x₀ the unconstrained minimiser)
-  IndexMap ws_constraint_{nullptr, 0};  ///< q, constraint number at each working-set position
-  SignMap ws_sign_{nullptr, 0};         ///< q, side (+1 upper, −1 lower) at each position
-  VectorMap lambda_star_{nullptr, 0};   ///< q, dual-feasible multipliers of the working set
-  VectorMap lambda_{nullptr, 0};        ///< q, multipliers that make the working set active
-  VectorMap column_{nullptr, 0};        ///< q, Gram column of a candidate constraint
-  VectorMap direction_{nullptr, 0};     ///< q, dependence weights p (G p = column)
-  SignMap active_{nullptr, 0};          ///< side of each constraint in the working set
-  SignMap warm_{nullptr, 0};            ///< pending warm start
-
-  // Solution.
-  VectorMap bound_mult_{nullptr, 0};  ///< n
-  VectorMap row_mult_{nullptr, 0};    ///< m
+  // Per solve.
+  RowsAccess<Scalar> rows_;
+  const Scalar* directions_ = nullptr;
+  Eigen::Index direction_stride_ = 0;
+  int candidate_of_ = -1;  ///< constraint whose H⁻¹N is in candidate_, −1: none
+  int iteration_limit_ = 0;
+  int rebuild_limit_ = 0;
+  int updates_since_rebuild_ = 0;
+  int degenerate_steps_ = 0;
+  bool smallest_index_rule_ = false;  ///< Bland's rule against cycling
+  int wrong_sign_ = -1;  ///< working-set position of the worst wrong-signed multiplier
+  Scalar f_scale_ = Scalar(0);        ///< ‖f‖∞
 };
 
-// ---------------------------------------------------------------- binding
+// ---------------------------------------------------------------- views
 
 template <typename Scalar>
-template <typename Storage>
-void QpCore<Scalar>::bind(Storage& s, const QpSettings<Scalar>& settings, int n, int max_m) {
-  settings_ = &settings;
-  n_ = n;
-  max_m_ = max_m;
-  // A Map cannot be re-seated by assignment (that copies coefficients).
-  auto point = [](auto& map, auto& plain) {
-    using Map = std::remove_reference_t<decltype(map)>;
-    new (&map) Map(plain.data(), plain.rows(), plain.cols());
-  };
-  point(hessian_, s.hessian);
-  point(hinv_, s.hinv);
-  point(hessian_by_block_, s.hessian_by_block);
-  point(inverse_by_block_, s.inverse_by_block);
-  point(order_, s.order);
-  point(block_end_, s.block_end);
-  point(position_, s.position);
-  point(block_of_, s.block_of);
-  point(next_twin_, s.next_twin);
-  point(has_earlier_twin_, s.has_earlier_twin);
-  point(f_, s.f);
-  point(lb_, s.lb);
-  point(ub_, s.ub);
-  point(at_, s.at);
-  point(la_, s.la);
-  point(ua_, s.ua);
-  point(row_norm_, s.row_norm);
-  point(hinv_at_, s.hinv_at);
-  point(have_direction_, s.have_direction);
-  point(x_unc_, s.x_unc);
-  point(gathered_, s.gathered);
-  point(product_, s.product);
-  point(x_, s.x);
-  point(row_value_, s.row_value);
-  point(row_unc_, s.row_unc);
-  point(ws_constraint_, s.ws_constraint);
-  point(ws_sign_, s.ws_sign);
-  point(lambda_star_, s.lambda_star);
-  point(lambda_, s.lambda);
-  point(column_, s.column);
-  point(direction_, s.direction);
-  point(active_, s.active);
-  point(warm_, s.warm);
-  point(bound_mult_, s.bound_mult);
-  point(row_mult_, s.row_mult);
-  ldl_.bind(s.ldl_factor, s.ldl_pivots, s.ldl_work);
-  // The row views are set by each solve; until then they view no rows.
-  new (&rows_t_) ColumnsView(s.at.data(), n_, 0, Eigen::OuterStride<>(s.at.outerStride()));
-  new (&directions_) ColumnsView(s.hinv_at.data(), n_, 0, Eigen::OuterStride<>(s.hinv_at.outerStride()));
+QpCore<Scalar>::QpCore(QpState<Scalar>& state, const QpSettings<Scalar>& settings,
+                       Scalar* scalars, int* indices, signed char* signs)
+    : state_(state),
+      settings_(settings),
+      info_(state.info),
+      ldl_(scalars + QpLayout(state.n, state.max_m).ldl,
+           scalars + QpLayout(state.n, state.max_m).vector(kPivots),
+           scalars + QpLayout(state.n, state.max_m).vector(kFactorWork), state.ldl_size,
+           state.ldl_pending),
+      n_(state.n),
+      max_m_(state.max_m),
+      m_(state.m) {
+  const QpLayout at(n_, max_m_);
+  hinv_ = scalars + at.hinv;
+  hessian_ = scalars + at.hessian;
+  f_ = scalars + at.vector(kF);
+  lb_ = scalars + at.vector(kLowerBounds);
+  ub_ = scalars + at.vector(kUpperBounds);
+  x_unc_ = scalars + at.vector(kUnconstrained);
+  x_ = scalars + at.vector(kX);
+  bound_mult_ = scalars + at.vector(kBoundMultipliers);
+  gathered_ = scalars + at.vector(kGathered);
+  product_ = scalars + at.vector(kProduct);
+  lambda_star_ = scalars + at.vector(kLambdaStar);
+  lambda_ = scalars + at.vector(kLambda);
+  column_ = scalars + at.vector(kColumn);
+  direction_ = scalars + at.vector(kDirection);
+  candidate_ = scalars + at.vector(kCandidate);
+  scratch_a_ = scalars + at.vector(kScratchA);
+  scratch_b_ = scalars + at.vector(kScratchB);
+  la_ = scalars + at.rowVector(kRowLower);
+  ua_ = scalars + at.rowVector(kRowUpper);
+  row_norm_ = scalars + at.rowVector(kRowNorm);
+  row_value_ = scalars + at.rowVector(kRowValue);
+  row_unc_ = scalars + at.rowVector(kRowUnconstrained);
+  row_mult_ = scalars + at.rowVector(kRowMultipliers);
+  order_ = indices + at.indexVector(kOrder);
+  block_end_ = indices + at.indexVector(kBlockEnd);
+  position_ = indices + at.indexVector(kPosition);
+  block_of_ = indices + at.indexVector(kBlockOf);
+  next_twin_ = indices + at.indexVector(kNextTwin);
+  ws_constraint_ = indices + at.indexVector(kWorkingConstraint);
+  group_ = indices + at.indexVector(kBlockGroup);
+  has_earlier_twin_ = signs + at.twinSigns();
+  ws_sign_ = signs + at.workingSigns();
+  active_ = signs + at.activeSigns();
+  warm_ = signs + at.warmSigns();
+  aside_ = signs + at.asideSigns();
 }
 
-template <typename Scalar>
-void QpCore<Scalar>::assign(const QpCore& other) {
-  m_ = other.m_;
-  hessian_ready_ = other.hessian_ready_;
-  warm_pending_ = other.warm_pending_;
-  iteration_limit_ = other.iteration_limit_;
-  updates_since_rebuild_ = other.updates_since_rebuild_;
-  num_blocks_ = other.num_blocks_;
-  info_ = other.info_;
-  ldl_.assign(other.ldl_);
-}
-
-// ---------------------------------------------------------------- setup
+// ---------------------------------------------------------------- set-up
 
 template <typename Scalar>
 template <typename DerivedH>
-QpStatus QpCore<Scalar>::setHessian(
-    const Eigen::MatrixBase<DerivedH>& hessian) {
-  hessian_ready_ = false;
-  if (hessian.rows() != n_ || hessian.cols() != n_ || !hessian.allFinite()) {
-    return QpStatus::InvalidInput;
-  }
-  hessian_ = hessian;
-  const Scalar scale = hessian_.cwiseAbs().maxCoeff();
-  const Scalar asymmetry = (hessian_ - hessian_.transpose()).cwiseAbs().maxCoeff();
+QpStatus QpCore<Scalar>::setHessian(const Eigen::MatrixBase<DerivedH>& hessian) {
+  state_.hessian_ready = false;
+  if (hessian.rows() != n_ || hessian.cols() != n_) return QpStatus::InvalidInput;
+  // H in the variables' order first, in the space H⁻¹ takes afterwards.
+  MatrixMap h(hinv_, n_, n_);
+  h = hessian;
+  if (!allFiniteSum(h)) return QpStatus::InvalidInput;
+  const Scalar scale = h.cwiseAbs().maxCoeff();
+  const Scalar asymmetry = (h - h.transpose()).cwiseAbs().maxCoeff();
   if (asymmetry > std::sqrt(std::numeric_limits<Scalar>::epsilon()) * scale) {
     return QpStatus::InvalidInput;
   }
   if (!(scale > Scalar(0))) return QpStatus::NotPositiveDefinite;
-  // The lower triangle is the matrix (the Cholesky reads only it); the upper
-  // one becomes its mirror, so that products with H can read whole columns.
+  // The lower triangle is the matrix; the upper one becomes its mirror.
   for (int j = 1; j < n_; ++j) {
-    for (int i = 0; i < j; ++i) hessian_(i, j) = hessian_(j, i);
+    for (int i = 0; i < j; ++i) h(i, j) = h(j, i);
   }
-  MatrixMap& factor = hessian_by_block_;  // scratch until findBlocks()
-  factor = hessian_;
-  if (!detail::choleskyInPlace(factor)) return QpStatus::NotPositiveDefinite;
-  detail::choleskyInverse(factor, hinv_, inverse_by_block_);
+  findBlocks(h);
+  for (int j = 0; j < n_; ++j) {
+    for (int i = j; i < n_; ++i) hessian_[packedColumn(j) + (i - j)] = h(order_[i], order_[j]);
+  }
+  findTwins();
+  // H⁻¹ in block order, in place: L (Cholesky), then L⁻¹, then L⁻ᵀL⁻¹.
+  for (int j = 0; j < n_; ++j) {
+    for (int i = j; i < n_; ++i) h(i, j) = hessianEntry(i, j);
+  }
+  for (int j = 0; j < n_; ++j) {
+    Scalar d = h(j, j);
+    for (int k = 0; k < j; ++k) d -= h(j, k) * h(j, k);
+    if (!(d > Scalar(0)) || !std::isfinite(d)) return QpStatus::NotPositiveDefinite;
+    const Scalar l_jj = std::sqrt(d);
+    h(j, j) = l_jj;
+    for (int i = j + 1; i < n_; ++i) {
+      Scalar s = h(i, j);
+      for (int k = 0; k < j; ++k) s -= h(i, k) * h(j, k);
+      h(i, j) = s / l_jj;
+    }
+  }
+  // L⁻¹ column by column: column j needs L's columns ≥ j only, still intact.
+  for (int j = 0; j < n_; ++j) {
+    h(j, j) = Scalar(1) / h(j, j);
+    for (int i = j + 1; i < n_; ++i) {
+      Scalar s = h(i, j) * h(j, j);
+      for (int k = j + 1; k < i; ++k) s += h(i, k) * h(k, j);
+      h(i, j) = -s / h(i, i);
+    }
+  }
+  // (L⁻ᵀL⁻¹)(i, j) = Σ_{k ≥ i} X(k, i)X(k, j) for i ≥ j reads rows ≥ i only:
+  // row by row, ascending, with the diagonal last.
+  for (int i = 0; i < n_; ++i) {
+    for (int j = 0; j <= i; ++j) {
+      Scalar s = Scalar(0);
+      for (int k = i; k < n_; ++k) s += h(k, i) * h(k, j);
+      h(i, j) = s;
+    }
+  }
+  for (int j = 1; j < n_; ++j) {
+    for (int i = 0; i < j; ++i) h(i, j) = h(j, i);
+  }
   // 1-norm condition number ‖H‖₁‖H⁻¹‖₁: beyond the limit, a Cholesky that
   // "succeeded" on a singular matrix would give answers with no valid digits.
   Scalar norm_h = Scalar(0);
   Scalar norm_hinv = Scalar(0);
   for (int j = 0; j < n_; ++j) {
-    norm_h = std::max(norm_h, hessian_.col(j).template lpNorm<1>());
-    norm_hinv = std::max(norm_hinv, hinv_.col(j).template lpNorm<1>());
+    Scalar column = Scalar(0);
+    for (int i = 0; i < n_; ++i) column += std::abs(hessianEntry(i, j));
+    norm_h = std::max(norm_h, column);
+    norm_hinv = std::max(norm_hinv, h.col(j).cwiseAbs().sum());
   }
-  if (!(norm_h * norm_hinv <= settings_->max_condition) || !hinv_.allFinite()) {
+  if (!(norm_h * norm_hinv <= settings_.max_condition) || !allFiniteSum(h)) {
     return QpStatus::NotPositiveDefinite;
   }
-  findBlocks();
-  hessian_ready_ = true;
+  state_.hessian_ready = true;
   return QpStatus::Optimal;
 }
 
@@ -287,36 +299,29 @@ QpStatus QpCore<Scalar>::setHessian(
 // factor and its inverse keep the exact zeros between blocks). Found by a
 // breadth-first search over the sparsity pattern, with order_ as the queue.
 template <typename Scalar>
-void QpCore<Scalar>::findBlocks() {
-  IndexMap& block_of = block_of_;
-  block_of.setConstant(-1);
+void QpCore<Scalar>::findBlocks(const MatrixMap& h) {
+  std::fill(block_of_, block_of_ + n_, -1);
   int filled = 0;
-  num_blocks_ = 0;
+  int blocks = 0;
   for (int seed = 0; seed < n_; ++seed) {
-    if (block_of(seed) >= 0) continue;
+    if (block_of_[seed] >= 0) continue;
     const int start = filled;
-    block_of(seed) = num_blocks_;
-    order_(filled++) = seed;
+    block_of_[seed] = blocks;
+    order_[filled++] = seed;
     for (int head = start; head < filled; ++head) {
-      const int i = order_(head);
+      const int i = order_[head];
       for (int j = 0; j < n_; ++j) {
-        if (block_of(j) < 0 && hessian_(i, j) != Scalar(0)) {
-          block_of(j) = num_blocks_;
-          order_(filled++) = j;
+        if (block_of_[j] < 0 && h(i, j) != Scalar(0)) {
+          block_of_[j] = blocks;
+          order_[filled++] = j;
         }
       }
     }
-    std::sort(order_.data() + start, order_.data() + filled);
-    block_end_(num_blocks_++) = filled;
+    std::sort(order_ + start, order_ + filled);
+    block_end_[blocks++] = filled;
   }
-  for (int p = 0; p < n_; ++p) {
-    position_(order_(p)) = p;
-    for (int r = 0; r < n_; ++r) {
-      inverse_by_block_(r, p) = hinv_(order_(r), order_(p));
-      hessian_by_block_(r, p) = hessian_(order_(r), order_(p));
-    }
-  }
-  findTwins();
+  state_.num_blocks = blocks;
+  for (int p = 0; p < n_; ++p) position_[order_[p]] = p;
 }
 
 // Blocks with equal H entries (in their sorted order) have equal inverses:
@@ -325,587 +330,850 @@ void QpCore<Scalar>::findBlocks() {
 // size; singletons are left alone (nothing to share).
 template <typename Scalar>
 void QpCore<Scalar>::findTwins() {
-  auto start_of = [&](int b) { return b == 0 ? 0 : block_end_(b - 1); };
-  for (int b = 0; b < num_blocks_; ++b) {
-    next_twin_(b) = -1;
-    has_earlier_twin_(b) = 0;
+  const int blocks = state_.num_blocks;
+  for (int b = 0; b < blocks; ++b) {
+    next_twin_[b] = -1;
+    has_earlier_twin_[b] = 0;
   }
-  for (int b = 1; b < num_blocks_; ++b) {
-    const int size = block_end_(b) - start_of(b);
+  for (int b = 1; b < blocks; ++b) {
+    const int size = block_end_[b] - blockStart(b);
     if (size < 2) continue;
-    for (int lead = 0; lead < b && !has_earlier_twin_(b); ++lead) {
-      if (has_earlier_twin_(lead) || block_end_(lead) - start_of(lead) != size) continue;
+    for (int lead = 0; lead < b && !has_earlier_twin_[b]; ++lead) {
+      if (has_earlier_twin_[lead] || block_end_[lead] - blockStart(lead) != size) continue;
       bool equal = true;
       for (int j = 0; j < size && equal; ++j) {
-        for (int i = 0; i < size && equal; ++i) {
-          equal = hessian_(order_(start_of(lead) + i), order_(start_of(lead) + j)) ==
-                  hessian_(order_(start_of(b) + i), order_(start_of(b) + j));
+        for (int i = j; i < size && equal; ++i) {
+          equal = hessianEntry(blockStart(lead) + i, blockStart(lead) + j) ==
+                  hessianEntry(blockStart(b) + i, blockStart(b) + j);
         }
       }
       if (!equal) continue;
       int last = lead;
-      while (next_twin_(last) >= 0) last = next_twin_(last);
-      next_twin_(last) = b;
-      has_earlier_twin_(b) = 1;
+      while (next_twin_[last] >= 0) last = next_twin_[last];
+      next_twin_[last] = b;
+      has_earlier_twin_[b] = 1;
     }
   }
 }
 
-// out = Mv for M = H⁻¹ (whole: hinv_, by_block: inverse_by_block_) or M = H
-// (hessian_, hessian_by_block_), block by block when H has more than one
-// block; the blocks of a group of twins (findTwins), equal in H and so in
-// H⁻¹, are multiplied together, three at a time.
-// Trailing zeros of v (of each block's part of v) are skipped: an obstacle
-// row at sample i touches only the inputs before i, the first i of each
-// axis. `out` is taken as a const reference so that a column block can be
-// passed (Eigen's idiom for writable expression arguments); it must not
-// alias v.
+// ---------------------------------------------------------------- products
+
+// out = H⁻¹v, block by block when H has more than one block; the blocks of a
+// group of twins (findTwins), equal in H and so in H⁻¹, are multiplied
+// together, three at a time. Trailing zeros of v (of each block's part of v)
+// are skipped: an obstacle row at sample i touches only the inputs before i,
+// the first i of each axis. out must not alias v, gathered_ or product_.
 template <typename Scalar>
-template <typename DerivedV, typename DerivedOut>
-void QpCore<Scalar>::multiplyByBlocks(const MatrixMap& whole, const MatrixMap& by_block,
-                                      const Eigen::MatrixBase<DerivedV>& v,
-                                      const Eigen::MatrixBase<DerivedOut>& out_) const {
-  auto& out = const_cast<Eigen::MatrixBase<DerivedOut>&>(out_);
-  // Length of the leading part of `values` that holds all its non-zeros.
-  auto support = [](const auto& values, int length) {
-    while (length > 0 && values(length - 1) == Scalar(0)) --length;
+void QpCore<Scalar>::multiplyByBlocks(const Scalar* v, Scalar* out) {
+  auto support = [](const Scalar* values, int length) {
+    while (length > 0 && values[length - 1] == Scalar(0)) --length;
     return length;
   };
-  if (num_blocks_ == 1) {
+  const MatrixMap inv(hinv_, n_, n_);
+  if (state_.num_blocks == 1) {  // one block: the order is the identity
     const int used = support(v, n_);
+    VectorMap result(out, n_);
     if (used == 0) {
-      out.setZero();  // Eigen is not given empty products (see the tests' UBSan note)
+      result.setZero();  // Eigen is not given empty products (see the tests' UBSan note)
     } else {
-      out.noalias() = whole.leftCols(used) * v.head(used);
+      result.noalias() = inv.leftCols(used) * ConstVectorMap(v, used);
     }
     return;
   }
-  for (int p = 0; p < n_; ++p) gathered_(p) = v(order_(p));
-  for (int b = 0; b < num_blocks_; ++b) {
-    if (has_earlier_twin_(b)) continue;  // done with the first of its group
-    const int start = b == 0 ? 0 : block_end_(b - 1);
-    const int size = block_end_(b) - start;
+  for (int p = 0; p < n_; ++p) gathered_[p] = v[order_[p]];
+  for (int b = 0; b < state_.num_blocks; ++b) {
+    if (has_earlier_twin_[b]) continue;  // done with the first of its group
+    const int start = blockStart(b);
+    const int size = block_end_[b] - start;
     if (size == 1) {
-      product_(start) = by_block(start, start) * gathered_(start);
+      product_[start] = inverse(start, start) * gathered_[start];
       continue;
     }
-    const Eigen::Index stride = by_block.outerStride();
-    const Scalar* shared = by_block.data() + start * stride + start;
+    const Scalar* shared = hinv_ + static_cast<long>(start) * n_ + start;
     // The group's blocks, up to three at a time, against the first one's block.
     for (int member = b; member >= 0;) {
       const Scalar* rhs[3];
       Scalar* result[3];
       int count = 0;
       int used = 0;
-      for (; member >= 0 && count < 3; member = next_twin_(member), ++count) {
-        const int at = block_end_(member) - size;
-        rhs[count] = gathered_.data() + at;
-        result[count] = product_.data() + at;
-        used = std::max(used, support(gathered_.segment(at, size), size));
+      for (; member >= 0 && count < 3; member = next_twin_[member], ++count) {
+        const int at = block_end_[member] - size;
+        rhs[count] = gathered_ + at;
+        result[count] = product_ + at;
+        used = std::max(used, support(gathered_ + at, size));
       }
       if (count == 1) {
-        const int at = static_cast<int>(rhs[0] - gathered_.data());
+        VectorMap segment(result[0], size);
         if (used == 0) {
-          product_.segment(at, size).setZero();
+          segment.setZero();
         } else {
-          product_.segment(at, size).noalias() =
-              by_block.block(start, start, size, used) * gathered_.segment(at, used);
+          segment.noalias() = inv.block(start, start, size, used) * ConstVectorMap(rhs[0], used);
         }
       } else if (count == 2) {
-        detail::sharedBlockProduct<2>(shared, stride, size, used, rhs, result);
+        sharedBlockProduct<2>(shared, n_, size, used, rhs, result);
       } else {
-        detail::sharedBlockProduct<3>(shared, stride, size, used, rhs, result);
+        sharedBlockProduct<3>(shared, n_, size, used, rhs, result);
       }
     }
   }
-  for (int p = 0; p < n_; ++p) out(order_(p)) = product_(p);
+  for (int p = 0; p < n_; ++p) out[order_[p]] = product_[p];
 }
 
-// Points `columns` at `source` (n×m) in place when its columns are contiguous
-// in memory, else copies it into `copy` and points there.
 template <typename Scalar>
-template <typename Derived>
-void QpCore<Scalar>::view(const Eigen::MatrixBase<Derived>& source,
-                                              MatrixMap& copy,
-                                              ColumnsView& columns) {
-  const Eigen::Index cols = source.cols();
-  if constexpr ((Derived::Flags & Eigen::DirectAccessBit) != 0 &&
-                (Derived::Flags & Eigen::RowMajorBit) == 0) {
-    if (source.innerStride() == 1 && cols > 0) {
-      new (&columns) ColumnsView(source.derived().data(), n_, cols,
-                                 Eigen::OuterStride<>(source.outerStride()));
-      return;
+void QpCore<Scalar>::multiplyByInverse(const Scalar* v, Scalar* out) {
+  multiplyByBlocks(v, out);
+}
+
+// hx = Hx and magnitude = |H||x| (entry-wise), from the packed lower
+// triangle, block by block. hx and magnitude must not alias x, gathered_ or
+// product_.
+template <typename Scalar>
+void QpCore<Scalar>::multiplyByHessian(const Scalar* x, Scalar* hx, Scalar* magnitude) {
+  for (int p = 0; p < n_; ++p) {
+    gathered_[p] = x[order_[p]];
+    product_[p] = Scalar(0);
+    candidate_[p] = Scalar(0);
+  }
+  candidate_of_ = -1;
+  for (int b = 0; b < state_.num_blocks; ++b) {
+    const int end = block_end_[b];
+    for (int j = blockStart(b); j < end; ++j) {
+      const Scalar* column = hessian_ + packedColumn(j);  // H(j … n−1, j)
+      const Scalar xj = gathered_[j];
+      Scalar sum = column[0] * xj;
+      Scalar size = std::abs(sum);
+      for (int i = j + 1; i < end; ++i) {
+        const Scalar hij = column[i - j];
+        sum += hij * gathered_[i];
+        size += std::abs(hij * gathered_[i]);
+        product_[i] += hij * xj;
+        candidate_[i] += std::abs(hij * xj);
+      }
+      product_[j] += sum;
+      candidate_[j] += size;
     }
   }
-  if (cols > 0) copy.leftCols(cols) = source;
-  new (&columns) ColumnsView(copy.data(), n_, cols, Eigen::OuterStride<>(copy.outerStride()));
+  for (int p = 0; p < n_; ++p) {
+    hx[order_[p]] = product_[p];
+    magnitude[order_[p]] = candidate_[p];
+  }
+}
+
+template <typename Scalar>
+Scalar QpCore<Scalar>::rowDot(int k, const Scalar* v) const {
+  const Scalar* row = rows_.data + k * rows_.row_stride;
+  if (rows_.col_stride == 1) return ConstVectorMap(row, n_).dot(ConstVectorMap(v, n_));
+  Scalar sum = Scalar(0);
+  for (int j = 0; j < n_; ++j) sum += row[j * rows_.col_stride] * v[j];
+  return sum;
+}
+
+template <typename Scalar>
+Scalar QpCore<Scalar>::rowMagnitude(int k, const Scalar* v) const {
+  const Scalar* row = rows_.data + k * rows_.row_stride;
+  Scalar sum = Scalar(0);
+  for (int j = 0; j < n_; ++j) sum += std::abs(row[j * rows_.col_stride] * v[j]);
+  return sum;
+}
+
+template <typename Scalar>
+Scalar QpCore<Scalar>::rowMaxAbs(int k) const {
+  const Scalar* row = rows_.data + k * rows_.row_stride;
+  Scalar largest = Scalar(0);
+  for (int j = 0; j < n_; ++j) largest = std::max(largest, std::abs(row[j * rows_.col_stride]));
+  return largest;
+}
+
+template <typename Scalar>
+void QpCore<Scalar>::rowAxpy(int k, Scalar weight, Scalar* out) const {
+  const Scalar* row = rows_.data + k * rows_.row_stride;
+  if (rows_.col_stride == 1) {
+    VectorMap(out, n_) += weight * ConstVectorMap(row, n_);
+    return;
+  }
+  for (int j = 0; j < n_; ++j) out[j] += weight * row[j * rows_.col_stride];
+}
+
+template <typename Scalar>
+void QpCore<Scalar>::rowMagnitudeAxpy(int k, Scalar weight, Scalar* out) const {
+  const Scalar* row = rows_.data + k * rows_.row_stride;
+  for (int j = 0; j < n_; ++j) out[j] += weight * std::abs(row[j * rows_.col_stride]);
+}
+
+// out = A v for all m rows, as one matrix-vector product on the caller's
+// storage: Aᵀ column-major when the rows are contiguous, A itself otherwise.
+template <typename Scalar>
+void QpCore<Scalar>::rowsTimes(const Scalar* v, Scalar* out) const {
+  if (m_ == 0) return;
+  using View = Eigen::Map<const MatrixX, 0, Eigen::OuterStride<>>;
+  if (rows_.col_stride == 1) {
+    VectorMap(out, m_).noalias() =
+        View(rows_.data, n_, m_, Eigen::OuterStride<>(rows_.row_stride)).transpose() *
+        ConstVectorMap(v, n_);
+  } else if (rows_.row_stride == 1) {
+    VectorMap(out, m_).noalias() =
+        View(rows_.data, m_, n_, Eigen::OuterStride<>(rows_.col_stride)) * ConstVectorMap(v, n_);
+  } else {
+    for (int k = 0; k < m_; ++k) out[k] = rowDot(k, v);
+  }
 }
 
 // ---------------------------------------------------------------- solve
 
 template <typename Scalar>
-template <typename DerivedF, typename DerivedL, typename DerivedU>
-QpStatus QpCore<Scalar>::solve(const Eigen::MatrixBase<DerivedF>& f,
-                                                    const Eigen::MatrixBase<DerivedL>& lb,
-                                                    const Eigen::MatrixBase<DerivedU>& ub) {
-  // An empty block of the (already allocated) row storage stands for "no rows".
-  return solve(f, lb, ub, at_.leftCols(0).transpose(), la_.head(0), ua_.head(0));
-}
-
-template <typename Scalar>
-template <typename DerivedF, typename DerivedL, typename DerivedU, typename DerivedA,
-          typename DerivedLA, typename DerivedUA>
-QpStatus QpCore<Scalar>::solve(const Eigen::MatrixBase<DerivedF>& f,
-                                                    const Eigen::MatrixBase<DerivedL>& lb,
-                                                    const Eigen::MatrixBase<DerivedU>& ub,
-                                                    const Eigen::MatrixBase<DerivedA>& A,
-                                                    const Eigen::MatrixBase<DerivedLA>& lA,
-                                                    const Eigen::MatrixBase<DerivedUA>& uA) {
-  if (!loadProblem(f, lb, ub, A, lA, uA)) return fail(QpStatus::InvalidInput);
-  return finish(run(false));
-}
-
-template <typename Scalar>
-template <typename DerivedF, typename DerivedL, typename DerivedU, typename DerivedA,
-          typename DerivedLA, typename DerivedUA, typename DerivedD>
-QpStatus QpCore<Scalar>::solve(
-    const Eigen::MatrixBase<DerivedF>& f, const Eigen::MatrixBase<DerivedL>& lb,
-    const Eigen::MatrixBase<DerivedU>& ub, const Eigen::MatrixBase<DerivedA>& A,
-    const Eigen::MatrixBase<DerivedLA>& lA, const Eigen::MatrixBase<DerivedUA>& uA,
-    const Eigen::MatrixBase<DerivedD>& row_directions) {
-  if (!loadProblem(f, lb, ub, A, lA, uA)) return fail(QpStatus::InvalidInput);
-  if (m_ > 0) {
-    if (row_directions.rows() != n_ || row_directions.cols() != m_) {
-      return fail(QpStatus::InvalidInput);
-    }
-    view(row_directions, hinv_at_, directions_);
-    if (!detail::allFinite(directions_)) return fail(QpStatus::InvalidInput);
-  }
-  return finish(run(true));
-}
-
-template <typename Scalar>
-template <typename DerivedF, typename DerivedL, typename DerivedU, typename DerivedA,
-          typename DerivedLA, typename DerivedUA>
-bool QpCore<Scalar>::loadProblem(const Eigen::MatrixBase<DerivedF>& f,
-                                                      const Eigen::MatrixBase<DerivedL>& lb,
-                                                      const Eigen::MatrixBase<DerivedU>& ub,
-                                                      const Eigen::MatrixBase<DerivedA>& A,
-                                                      const Eigen::MatrixBase<DerivedLA>& lA,
-                                                      const Eigen::MatrixBase<DerivedUA>& uA) {
-  info_ = QpInfo<Scalar>{};
-  info_.warm_started = warm_pending_;
-  iteration_limit_ = settings_->max_iterations > 0 ? settings_->max_iterations
-                                                 : std::max(100, 5 * (n_ + max_m_));
-  const Eigen::Index m = A.rows();
-  if (!hessian_ready_) return false;
-  if (f.size() != n_ || lb.size() != n_ || ub.size() != n_ || m > max_m_ ||
-      (m > 0 && A.cols() != n_) || lA.size() != m || uA.size() != m) {
-    m_ = 0;
+template <typename DerivedF, typename DerivedL, typename DerivedU, typename DerivedLA,
+          typename DerivedUA>
+bool QpCore<Scalar>::loadVectors(const Eigen::MatrixBase<DerivedF>& f,
+                                 const Eigen::MatrixBase<DerivedL>& lb,
+                                 const Eigen::MatrixBase<DerivedU>& ub,
+                                 const Eigen::MatrixBase<DerivedLA>& lA,
+                                 const Eigen::MatrixBase<DerivedUA>& uA) {
+  const Eigen::Index m = lA.size();
+  if (f.size() != n_ || lb.size() != n_ || ub.size() != n_ || m > max_m_ || uA.size() != m) {
     return false;
   }
-  m_ = static_cast<int>(m);
-  f_ = f;
-  lb_ = lb;
-  ub_ = ub;
-  view(A.transpose(), at_, rows_t_);
-  // Directions the solver forms itself (the other solve overload re-points this).
-  new (&directions_)
-      ColumnsView(hinv_at_.data(), n_, m_, Eigen::OuterStride<>(hinv_at_.outerStride()));
-  la_.head(m_) = lA;
-  ua_.head(m_) = uA;
-  constexpr Scalar inf = std::numeric_limits<Scalar>::infinity();
-  // NaN fails every comparison, so each test is written to reject it.
-  for (int i = 0; i < n_; ++i) {
-    if (!(lb_(i) <= ub_(i)) || !(lb_(i) < inf) || !(ub_(i) > -inf)) return false;
-  }
-  for (int k = 0; k < m_; ++k) {
-    if (!(la_(k) <= ua_(k)) || !(la_(k) < inf) || !(ua_(k) > -inf)) return false;
-  }
-  if (!detail::allFinite(f_)) return false;
-  // A NaN or Inf in a row makes its norm NaN or Inf; so does a row whose norm
-  // overflows, which the violation scaling could not use either.
-  if (m_ > 0) {
-    row_norm_.head(m_) = rows_t_.colwise().norm().transpose();
-    if (!detail::allFinite(row_norm_.head(m_))) return false;
-  }
+  VectorMap(f_, n_) = f;
+  VectorMap(lb_, n_) = lb;
+  VectorMap(ub_, n_) = ub;
+  VectorMap(la_, m) = lA;
+  VectorMap(ua_, m) = uA;
   return true;
 }
 
 template <typename Scalar>
-QpStatus QpCore<Scalar>::fail(QpStatus status) {
-  warm_pending_ = false;
-  x_.setZero();
-  bound_mult_.setZero();
-  row_mult_.setZero();
-  active_.setZero();
-  info_.objective = Scalar(0);
-  info_.primal_residual = Scalar(0);
-  info_.dual_residual = Scalar(0);
+QpStatus QpCore<Scalar>::refuse(QpStatus status) {
+  state_.warm_pending = false;
+  state_.m = 0;
+  m_ = 0;
+  ldl_.clear();
+  std::fill(x_, x_ + n_, Scalar(0));
+  std::fill(bound_mult_, bound_mult_ + n_, Scalar(0));
+  std::fill(row_mult_, row_mult_ + max_m_, Scalar(0));
+  std::fill(active_, active_ + n_ + max_m_, static_cast<signed char>(0));
+  const bool warm = info_.warm_started;
+  const int iterations = info_.iterations;
+  info_ = QpInfo<Scalar>{};
+  info_.warm_started = warm;
+  info_.iterations = iterations;
   info_.status = status;
   return status;
 }
 
 template <typename Scalar>
-bool QpCore<Scalar>::isEquality(int c) const {
-  return c < n_ ? lb_(c) == ub_(c) : la_(c - n_) == ua_(c - n_);
-}
-
-template <typename Scalar>
-Scalar QpCore<Scalar>::activeValue(int c, int sign) const {
-  if (c < n_) return sign > 0 ? ub_(c) : lb_(c);
-  return sign > 0 ? ua_(c - n_) : la_(c - n_);
-}
-
-template <typename Scalar>
-void QpCore<Scalar>::ensureDirection(int c) {
-  if (c < n_) return;  // a bound's H⁻¹e_i is a column of H⁻¹
-  const int k = c - n_;
-  if (have_direction_(k)) return;
-  multiplyByBlocks(hinv_, inverse_by_block_, rows_t_.col(k), hinv_at_.col(k));
-  have_direction_(k) = 1;
-}
-
-template <typename Scalar>
-Scalar QpCore<Scalar>::gram(int c1, int c2) const {
-  if (c1 < n_ && c2 < n_) return hinv_(c1, c2);
-  if (c1 < n_) return directions_(c1, c2 - n_);
-  if (c2 < n_) return directions_(c2, c1 - n_);
-  return rows_t_.col(c1 - n_).dot(directions_.col(c2 - n_));
-}
-
-template <typename Scalar>
-Scalar QpCore<Scalar>::normalValue(int c, const VectorMap& x) const {
-  return c < n_ ? x(c) : rows_t_.col(c - n_).dot(x);
-}
-
-// Gram column of working-set position `position` against positions before it.
-template <typename Scalar>
-void QpCore<Scalar>::gramColumnAt(int position, VectorMap& column,
-                                                       Scalar& diagonal) const {
-  const int c = ws_constraint_(position);
-  for (int i = 0; i < position; ++i) {
-    column(i) = Scalar(ws_sign_(position) * ws_sign_(i)) * gram(ws_constraint_(i), c);
+QpStatus QpCore<Scalar>::solve(int m, RowsAccess<Scalar> rows, const Scalar* directions,
+                               Eigen::Index direction_stride) {
+  m_ = m;
+  state_.m = m;
+  rows_ = rows;
+  directions_ = directions;
+  direction_stride_ = direction_stride;
+  constexpr Scalar inf = std::numeric_limits<Scalar>::infinity();
+  // NaN fails every comparison, so each test is written to reject it.
+  for (int i = 0; i < n_; ++i) {
+    if (!(lb_[i] <= ub_[i]) || !(lb_[i] < inf) || !(ub_[i] > -inf)) return refuse(QpStatus::InvalidInput);
   }
-  diagonal = gram(c, c);
+  for (int k = 0; k < m_; ++k) {
+    if (!(la_[k] <= ua_[k]) || !(la_[k] < inf) || !(ua_[k] > -inf)) return refuse(QpStatus::InvalidInput);
+  }
+  if (!allFiniteSum(ConstVectorMap(f_, n_))) return refuse(QpStatus::InvalidInput);
+  // A NaN or Inf in a row makes its norm NaN or Inf; so does a row whose norm
+  // overflows, which the violation scaling could not use either.
+  for (int k = 0; k < m_; ++k) {
+    Scalar sum = Scalar(0);
+    Scalar big = Scalar(0);
+    const Scalar* row = rows_.data + k * rows_.row_stride;
+    for (int j = 0; j < n_; ++j) big = std::max(big, std::abs(row[j * rows_.col_stride]));
+    if (!(big < inf)) return refuse(QpStatus::InvalidInput);
+    if (big > Scalar(0)) {
+      for (int j = 0; j < n_; ++j) {
+        const Scalar a = row[j * rows_.col_stride] / big;
+        sum += a * a;
+      }
+    }
+    row_norm_[k] = big * std::sqrt(sum);
+    if (!(row_norm_[k] < inf)) return refuse(QpStatus::InvalidInput);
+  }
+  if (directions_ != nullptr) {
+    for (int k = 0; k < m_; ++k) {
+      if (!allFiniteSum(ConstVectorMap(directions_ + k * direction_stride_, n_))) {
+        return refuse(QpStatus::InvalidInput);
+      }
+    }
+  }
+  iteration_limit_ = settings_.max_iterations > 0 ? settings_.max_iterations
+                                                  : std::max(100, 5 * (n_ + max_m_));
+  rebuild_limit_ = settings_.max_rebuilds > 0 ? settings_.max_rebuilds : std::max(10, n_);
+  return finish(iterate());
 }
 
+// H⁻¹N_c for constraint c, in the variables' order: a column of H⁻¹ for a
+// bound, the caller's direction or one product for a row. Kept until the
+// scratch is needed for something else (candidate_of_).
 template <typename Scalar>
-void QpCore<Scalar>::gramColumn(int c, int sign, VectorMap& column,
-                                                     Scalar& diagonal) const {
-  // gram() spelt out per kind of c: this runs for every constraint that joins.
-  const int q = ldl_.size();
+const Scalar* QpCore<Scalar>::candidateDirection(int c) {
+  if (c >= n_ && directions_ != nullptr) return directions_ + (c - n_) * direction_stride_;
+  if (candidate_of_ == c) return candidate_;
   if (c < n_) {
-    for (int i = 0; i < q; ++i) {
-      const int w = ws_constraint_(i);
-      const Scalar g = w < n_ ? hinv_(w, c) : directions_(c, w - n_);
-      column(i) = Scalar(sign * ws_sign_(i)) * g;
-    }
-    diagonal = hinv_(c, c);
+    std::fill(candidate_, candidate_ + n_, Scalar(0));
+    const int b = block_of_[c];
+    const int column = position_[c];
+    for (int p = blockStart(b); p < block_end_[b]; ++p) candidate_[order_[p]] = inverse(p, column);
   } else {
-    const int k = c - n_;
-    for (int i = 0; i < q; ++i) {
-      const int w = ws_constraint_(i);
-      const Scalar g = w < n_ ? directions_(w, k) : rows_t_.col(w - n_).dot(directions_.col(k));
-      column(i) = Scalar(sign * ws_sign_(i)) * g;
-    }
-    diagonal = rows_t_.col(k).dot(directions_.col(k));
+    std::fill(scratch_b_, scratch_b_ + n_, Scalar(0));
+    rowAxpy(c - n_, Scalar(1), scratch_b_);
+    multiplyByBlocks(scratch_b_, candidate_);
   }
+  candidate_of_ = c;
+  return candidate_;
+}
+
+// Gram column of c (side `sign`) against working-set positions 0 … count−1,
+// into column_, and its diagonal N_cᵀH⁻¹N_c.
+template <typename Scalar>
+void QpCore<Scalar>::gramColumn(int c, int sign, int count, Scalar& diagonal) {
+  bool rows_in_set = c >= n_;
+  for (int i = 0; i < count && !rows_in_set; ++i) rows_in_set = ws_constraint_[i] >= n_;
+  if (!rows_in_set) {  // bounds only: entries of H⁻¹
+    for (int i = 0; i < count; ++i) {
+      column_[i] = Scalar(sign * ws_sign_[i]) * inverse(position_[ws_constraint_[i]], position_[c]);
+    }
+    diagonal = inverse(position_[c], position_[c]);
+    return;
+  }
+  const Scalar* d = candidateDirection(c);
+  for (int i = 0; i < count; ++i) {
+    const int w = ws_constraint_[i];
+    column_[i] = Scalar(sign * ws_sign_[i]) * (w < n_ ? d[w] : rowDot(w - n_, d));
+  }
+  diagonal = normalValue(c, d);
 }
 
 // Appends c with side `sign` to the working set if it is linearly independent
 // of it; returns false (and changes nothing) when it is not.
+// `relaxed` accepts any pivot above rounding level (n·ε of the diagonal):
+// for a constraint whose dependence could not be proven either.
 template <typename Scalar>
-bool QpCore<Scalar>::tryAdd(int c, int sign, Scalar multiplier) {
+bool QpCore<Scalar>::tryAdd(int c, int sign, Scalar multiplier, bool relaxed) {
   const int q = ldl_.size();
   if (q >= n_) return false;  // n independent constraints already span everything
-  ensureDirection(c);
   Scalar diagonal;
-  gramColumn(c, sign, column_, diagonal);
+  gramColumn(c, sign, q, diagonal);
+  if (!(diagonal > Scalar(0)) || !std::isfinite(diagonal)) return false;
   const Scalar pivot = ldl_.tryAppend(column_, diagonal);
-  if (!(pivot > settings_->pivot_tolerance * diagonal) || !(diagonal > Scalar(0))) return false;
+  const Scalar threshold =
+      relaxed ? Scalar(n_) * std::numeric_limits<Scalar>::epsilon() : settings_.pivot_tolerance;
+  if (!(pivot > threshold * diagonal) || !std::isfinite(pivot)) return false;  // rejects NaN
   ldl_.commit();
   ++updates_since_rebuild_;
-  ws_constraint_(q) = c;
-  ws_sign_(q) = static_cast<signed char>(sign);
-  lambda_star_(q) = multiplier;
-  active_(c) = static_cast<signed char>(sign);
+  ws_constraint_[q] = c;
+  ws_sign_[q] = static_cast<signed char>(sign);
+  lambda_star_[q] = multiplier;
+  active_[c] = static_cast<signed char>(sign);
   return true;
 }
 
 template <typename Scalar>
 void QpCore<Scalar>::removeAt(int position) {
   const int q = ldl_.size();
-  active_(ws_constraint_(position)) = 0;
+  active_[ws_constraint_[position]] = 0;
   for (int i = position + 1; i < q; ++i) {
-    ws_constraint_(i - 1) = ws_constraint_(i);
-    ws_sign_(i - 1) = ws_sign_(i);
-    lambda_star_(i - 1) = lambda_star_(i);
+    ws_constraint_[i - 1] = ws_constraint_[i];
+    ws_sign_[i - 1] = ws_sign_[i];
+    lambda_star_[i - 1] = lambda_star_[i];
   }
   ldl_.remove(position);
   ++updates_since_rebuild_;
 }
 
-// x = x₀ − H⁻¹ Σ λ*_i s_i a_i: the primal point of the current multipliers.
-// With blocks, a bound's column H⁻¹e_c is non-zero on its own block only: its
-// part is summed in block order over that block alone, then scattered once.
+// Rebuilds the LDLᵀ factor of the working set from fresh Gram entries; a
+// member whose pivot is no longer above the tolerance (rounding had hidden
+// its dependence) leaves the set. RebuildLimit when the budget is spent.
 template <typename Scalar>
-void QpCore<Scalar>::primalFromMultipliers() {
-  x_ = x_unc_;
+QpStatus QpCore<Scalar>::rebuild() {
+  if (info_.rebuilds >= rebuild_limit_) return QpStatus::RebuildLimit;
+  ++info_.rebuilds;
   const int q = ldl_.size();
-  const bool by_block = num_blocks_ > 1;
-  if (by_block) product_.setZero();
+  ldl_.clear();
+  int kept = 0;
   for (int i = 0; i < q; ++i) {
-    const int c = ws_constraint_(i);
-    const Scalar weight = lambda_star_(i) * Scalar(ws_sign_(i));
-    if (c >= n_) {
-      x_.noalias() -= weight * directions_.col(c - n_);
-    } else if (by_block) {
-      const int b = block_of_(c);
-      const int start = b == 0 ? 0 : block_end_(b - 1);
-      const int size = block_end_(b) - start;
-      product_.segment(start, size).noalias() +=
-          weight * inverse_by_block_.col(position_(c)).segment(start, size);
+    const int c = ws_constraint_[i];
+    const int sign = ws_sign_[i];
+    const Scalar multiplier = lambda_star_[i];
+    Scalar diagonal;
+    gramColumn(c, sign, kept, diagonal);
+    const Scalar pivot = diagonal > Scalar(0) ? ldl_.tryAppend(column_, diagonal) : Scalar(0);
+    if (pivot > settings_.pivot_tolerance * diagonal && std::isfinite(pivot)) {
+      ldl_.commit();
+      ws_constraint_[kept] = c;
+      ws_sign_[kept] = static_cast<signed char>(sign);
+      lambda_star_[kept] = multiplier;
+      ++kept;
     } else {
-      x_.noalias() -= weight * hinv_.col(c);
+      active_[c] = 0;
     }
   }
-  if (by_block) {
-    for (int p = 0; p < n_; ++p) x_(order_(p)) -= product_(p);
+  updates_since_rebuild_ = 0;
+  return QpStatus::Optimal;
+}
+
+// x = x₀ − H⁻¹ Σ λ*_i s_i N_i: the primal point of the current multipliers.
+// Bounds use their columns of H⁻¹ (non-zero on their own block), rows their
+// directions when the caller gave them; otherwise the rows' part is one
+// product with H⁻¹.
+template <typename Scalar>
+void QpCore<Scalar>::primalFromMultipliers() {
+  const int q = ldl_.size();
+  std::copy(x_unc_, x_unc_ + n_, x_);
+  bool rows_need_product = false;
+  for (int i = 0; i < q; ++i) {
+    const int c = ws_constraint_[i];
+    const Scalar weight = lambda_star_[i] * Scalar(ws_sign_[i]);
+    if (c < n_) {
+      const int b = block_of_[c];
+      const int column = position_[c];
+      for (int p = blockStart(b); p < block_end_[b]; ++p) x_[order_[p]] -= weight * inverse(p, column);
+    } else if (directions_ != nullptr) {
+      VectorMap(x_, n_) -= weight * ConstVectorMap(directions_ + (c - n_) * direction_stride_, n_);
+    } else {
+      if (!rows_need_product) std::fill(scratch_a_, scratch_a_ + n_, Scalar(0));
+      rows_need_product = true;
+      rowAxpy(c - n_, weight, scratch_a_);
+    }
+  }
+  if (rows_need_product) {
+    multiplyByBlocks(scratch_a_, scratch_b_);
+    VectorMap(x_, n_) -= ConstVectorMap(scratch_b_, n_);
   }
 }
 
-// Finds the constraint outside the working set with the largest violation
-// (rows scaled by ‖a‖ so that a row's scale does not decide). Also records A x.
-// A violation counts only above primal_tolerance · (1 + max(|b|, ‖a‖‖x‖∞)):
-// aᵀx carries rounding of order ε‖a‖‖x‖, and a dependent constraint that is
-// violated by rounding alone would otherwise be reported as infeasibility.
+// The constraint outside the working set (and not set aside) with the
+// largest violation over its normal's length, past the primal allowance
+// τp·(‖N‖ + |N|ᵀ|x|); under the smallest-index rule, the first one. Records A x.
 template <typename Scalar>
 bool QpCore<Scalar>::mostViolated(int& constraint, int& sign) {
-  const Scalar tol = settings_->primal_tolerance;
-  const Scalar x_scale = x_.cwiseAbs().maxCoeff();
+  const Scalar tol = settings_.primal_tolerance;
   Scalar worst = Scalar(0);
   constraint = -1;
-  auto consider = [&](int c, Scalar value, Scalar lower, Scalar upper, Scalar norm) {
-    if (active_(c) != 0) return;
-    const Scalar rounding = norm * x_scale;
+  auto consider = [&](int c, Scalar value, Scalar lower, Scalar upper) {
+    if (active_[c] != 0 || aside_[c] != 0) return;
+    if (smallest_index_rule_ && constraint >= 0) return;
+    const Scalar norm = normalNorm(c);
     const Scalar below = lower - value;
     const Scalar above = value - upper;
-    if (below > tol * (Scalar(1) + std::max(std::abs(lower), rounding)) && below > worst * norm) {
-      worst = below / norm;
+    const Scalar excess = std::max(below, above);
+    // |N|ᵀ|x| ≥ |Nᵀx|: the cheap test first, the exact one for what passes it.
+    if (!(excess > tol * (norm + std::abs(value)))) return;
+    if (!(excess > tol * (norm + normalMagnitude(c, x_)))) return;
+    const Scalar score = excess / std::max(norm, std::numeric_limits<Scalar>::min());
+    if (constraint < 0 || score > worst) {
+      worst = score;
       constraint = c;
-      sign = -1;
-    } else if (above > tol * (Scalar(1) + std::max(std::abs(upper), rounding)) &&
-               above > worst * norm) {
-      worst = above / norm;
-      constraint = c;
-      sign = 1;
+      sign = below > above ? -1 : 1;
     }
   };
-  // Bounds: a bound can be violated only where x is outside [lb, ub], which
-  // one predictable test rules out for most variables. (An Eigen expression
-  // for the whole test was no faster to run and much slower to compile.)
+  // A bound can be violated only where x is outside [lb, ub]: one
+  // predictable test rules out most variables.
   for (int i = 0; i < n_; ++i) {
-    if (!(x_(i) >= lb_(i) && x_(i) <= ub_(i))) consider(i, x_(i), lb_(i), ub_(i), Scalar(1));
+    if (!(x_[i] >= lb_[i] && x_[i] <= ub_[i])) consider(i, x_[i], lb_[i], ub_[i]);
   }
   if (m_ == 0) return constraint >= 0;
-  row_value_.head(m_).noalias() = rows_t_.transpose() * x_;
-  constexpr Scalar tiny = std::numeric_limits<Scalar>::min();
-  for (int k = 0; k < m_; ++k) {
-    consider(n_ + k, row_value_(k), la_(k), ua_(k), std::max(row_norm_(k), tiny));
-  }
+  rowsTimes(x_, row_value_);
+  for (int k = 0; k < m_; ++k) consider(n_ + k, row_value_[k], la_[k], ua_[k]);
   return constraint >= 0;
 }
 
-// Rebuilds the LDLᵀ factor of the working set from fresh Gram entries.
+// c (side `sign`) is dependent on the working set with weights p = direction_
+// (g_c ≈ Σ p_i g_i, g = side·N) and no inequality can give way (every p_i ≤ 0).
+// Then μ = (1, −p) is a dual ray: any feasible x has eᵀx ≤ Σμh for
+// e = Σμ_i g_i, so the problem is infeasible when even the smallest eᵀx over
+// the box lb ≤ x ≤ ub exceeds Σμh by more than the constraints' combined
+// tolerance (QpStatus::Infeasible). Entries of e at rounding level
+// (τd against Σ|μ_i||N_i|) count as zero; any other entry on a variable
+// unbounded in that direction leaves nothing proven.
 template <typename Scalar>
-void QpCore<Scalar>::refactor() {
+bool QpCore<Scalar>::provesInfeasible(int c, int sign) {
   const int q = ldl_.size();
-  ldl_.clear();
+  const Scalar tol = settings_.primal_tolerance;
+  Scalar* residual = scratch_a_;  // e = Σ μ_i g_i
+  Scalar* size = scratch_b_;      // Σ |μ_i||N_i|
+  std::fill(residual, residual + n_, Scalar(0));
+  std::fill(size, size + n_, Scalar(0));
+  auto add = [&](int constraint, Scalar weight) {
+    if (constraint < n_) {
+      residual[constraint] += weight;
+      size[constraint] += std::abs(weight);
+    } else {
+      rowAxpy(constraint - n_, weight, residual);
+      rowMagnitudeAxpy(constraint - n_, std::abs(weight), size);
+    }
+  };
+  add(c, Scalar(sign));
+  Scalar gap = -Scalar(sign) * activeValue(c, sign);  // −Σμh
+  Scalar allowance = tol * (normalNorm(c) + normalMagnitude(c, x_));
   for (int i = 0; i < q; ++i) {
-    Scalar diagonal;
-    gramColumnAt(i, column_, diagonal);
-    ldl_.tryAppend(column_, diagonal);
-    ldl_.commit();
+    const int w = ws_constraint_[i];
+    const Scalar mu = -direction_[i];
+    add(w, mu * Scalar(ws_sign_[i]));
+    gap -= mu * Scalar(ws_sign_[i]) * activeValue(w, ws_sign_[i]);
+    allowance += std::abs(mu) * tol * (normalNorm(w) + normalMagnitude(w, x_));
   }
-  updates_since_rebuild_ = 0;
-}
-
-// Rebuilds the factor unless nothing changed since the last rebuild (then a
-// second rebuild would refuse the same candidate again). Rebuilding less often
-// (say, once per q updates) is cheaper on degenerate soft QPs with a hundred
-// active constraints, but then a stale factor wrongly calls a constraint
-// dependent: Maros–Meszaros QPCSTAIR ends with a wrong-signed multiplier.
-// Returns whether it rebuilt, so that the caller retries only then.
-template <typename Scalar>
-bool QpCore<Scalar>::refactorIfStale() {
-  if (updates_since_rebuild_ == 0) return false;
-  refactor();
-  return true;
+  // −min over the box of eᵀx = Σ_j max(−e_j lb_j, −e_j ub_j).
+  for (int j = 0; j < n_; ++j) {
+    const Scalar e = residual[j];
+    if (!(std::abs(e) > settings_.dual_tolerance * size[j])) continue;
+    const Scalar reach = e > Scalar(0) ? -e * lb_[j] : -e * ub_[j];
+    allowance += reach;
+  }
+  return gap > allowance && std::isfinite(gap) && std::isfinite(allowance);
 }
 
 template <typename Scalar>
-QpStatus QpCore<Scalar>::run(bool directions_given) {
-  multiplyByBlocks(hinv_, inverse_by_block_, f_, x_unc_);
-  x_unc_ = -x_unc_;
-  if (m_ > 0) row_unc_.head(m_).noalias() = rows_t_.transpose() * x_unc_;
+QpStatus QpCore<Scalar>::iterate() {
+  multiplyByBlocks(f_, x_unc_);
+  for (int i = 0; i < n_; ++i) x_unc_[i] = -x_unc_[i];
+  f_scale_ = ConstVectorMap(f_, n_).cwiseAbs().maxCoeff();
+  rowsTimes(x_unc_, row_unc_);
   ldl_.clear();
+  candidate_of_ = -1;
   updates_since_rebuild_ = 0;
-  active_.setZero();
-  have_direction_.head(m_).setConstant(directions_given ? 1 : 0);
+  degenerate_steps_ = 0;
+  smallest_index_rule_ = false;
+  std::fill(active_, active_ + n_ + max_m_, static_cast<signed char>(0));
+  std::fill(aside_, aside_ + n_ + max_m_, static_cast<signed char>(0));
 
-  if (warm_pending_) {
-    warm_pending_ = false;
+  if (state_.warm_pending) {
+    state_.warm_pending = false;
     for (int c = 0; c < n_ + m_; ++c) {
-      const int sign = warm_(c) > 0 ? 1 : (warm_(c) < 0 ? -1 : 0);
+      const int sign = warm_[c] > 0 ? 1 : (warm_[c] < 0 ? -1 : 0);
       // A side at ±infinity cannot be held: that part of the guess is void.
       if (sign != 0 && std::isfinite(activeValue(c, sign))) tryAdd(c, sign, Scalar(0));
     }
   }
 
-  bool refreshed = false;  // the factor was rebuilt once against rounding
+  const Scalar dual_tol = settings_.dual_tolerance;
+  bool multipliers_current = false;  // λ* and x already belong to the working set
+  int verifications = 0;
   for (;;) {
     const int q = ldl_.size();
-    // 1. Multipliers that make every working constraint active:
-    //    G λ = N_W x₀ − b_W, the stationary point of the restricted dual.
-    for (int i = 0; i < q; ++i) {
-      const int c = ws_constraint_(i);
-      const int s = ws_sign_(i);
-      const Scalar free_value = c < n_ ? x_unc_(c) : row_unc_(c - n_);
-      lambda_(i) = Scalar(s) * (free_value - activeValue(c, s));
-    }
-    ldl_.solve(lambda_, lambda_);
-
-    // 2. Dual feasibility. A negative inequality multiplier: step from λ*
-    //    towards λ until the first one reaches zero, and drop it.
-    int blocking = -1;
-    Scalar step = Scalar(1);
-    for (int i = 0; i < q; ++i) {
-      if (isEquality(ws_constraint_(i)) || !(lambda_(i) < -settings_->dual_tolerance)) continue;
-      const Scalar ratio =
-          std::max(Scalar(0), lambda_star_(i) / (lambda_star_(i) - lambda_(i)));
-      if (blocking < 0 || ratio < step) {
-        step = ratio;
-        blocking = i;
+    if (!multipliers_current) {
+      // 1. Multipliers that make every working constraint active:
+      //    G λ = N_W x₀ − b_W, the stationary point of the restricted dual.
+      for (int i = 0; i < q; ++i) {
+        const int c = ws_constraint_[i];
+        const int s = ws_sign_[i];
+        const Scalar free_value = c < n_ ? x_unc_[c] : row_unc_[c - n_];
+        lambda_[i] = Scalar(s) * (free_value - activeValue(c, s));
       }
-    }
-    if (blocking >= 0) {
-      if (++info_.iterations > iteration_limit_) return QpStatus::IterationLimit;
-      for (int i = 0; i < q; ++i) lambda_star_(i) += step * (lambda_(i) - lambda_star_(i));
-      removeAt(blocking);
-      continue;
-    }
+      ldl_.solve(lambda_, lambda_);
+      if (!allFiniteSum(ConstVectorMap(lambda_, q))) return QpStatus::NumericalError;
 
-    // λ is dual feasible: take it. x is now the minimiser with W active.
-    lambda_star_.head(q) = lambda_.head(q);
-    primalFromMultipliers();
+      // 2. Dual feasibility, relative to the multipliers' scale. A negative
+      //    inequality multiplier: step from λ* towards λ until the first one
+      //    reaches zero, and drop it.
+      Scalar scale = f_scale_;
+      for (int i = 0; i < q; ++i) {
+        scale = std::max(scale, std::abs(lambda_[i]) * normalNorm(ws_constraint_[i]));
+      }
+      int blocking = -1;
+      Scalar step = Scalar(1);
+      for (int i = 0; i < q; ++i) {
+        const int c = ws_constraint_[i];
+        if (isEquality(c) || !(lambda_[i] * normalNorm(c) < -dual_tol * scale)) continue;
+        const Scalar r = std::max(Scalar(0), lambda_star_[i] / (lambda_star_[i] - lambda_[i]));
+        if (blocking < 0 || r < step ||
+            (smallest_index_rule_ && r == step && c < ws_constraint_[blocking])) {
+          step = r;
+          blocking = i;
+        }
+      }
+      if (blocking >= 0) {
+        if (!countIteration()) return QpStatus::IterationLimit;
+        noteStep(step);
+        for (int i = 0; i < q; ++i) lambda_star_[i] += step * (lambda_[i] - lambda_star_[i]);
+        removeAt(blocking);
+        continue;
+      }
+      // λ is dual feasible: take it. x is now the minimiser with W active.
+      std::copy(lambda_, lambda_ + q, lambda_star_);
+      primalFromMultipliers();
+    }
+    multipliers_current = false;
 
-    // 3. Primal feasibility: none violated means every KKT condition holds.
+    // 3. Primal feasibility. None violated: a candidate optimum, verified at
+    //    x (and refined) before it is called Optimal. A failed verification
+    //    looks at the refined point again: x₀ − H⁻¹Nᵀλ may have cancelled.
     int c = -1;
     int sign = 0;
-    if (!mostViolated(c, sign)) return QpStatus::Optimal;
-    if (++info_.iterations > iteration_limit_) return QpStatus::IterationLimit;
+    if (!mostViolated(c, sign)) {
+      const Scalar accuracy = verify(true);
+      if (accuracy <= Scalar(1)) return QpStatus::Optimal;
+      if (++verifications > 2 * n_ + 2) {
+        return accuracy <= settings_.inaccurate_ratio ? QpStatus::Inaccurate
+                                                      : QpStatus::NumericalError;
+      }
+      // A factor built by many updates carries rounding into entries that
+      // are exactly zero afresh (constraints H does not couple): rebuild it
+      // and take the multipliers again.
+      if (updates_since_rebuild_ > 0) {
+        const QpStatus rebuilt = rebuild();
+        if (rebuilt != QpStatus::Optimal) return rebuilt;
+        continue;
+      }
+      // A multiplier of the wrong sign that the iteration's coarser test (one
+      // scale for all) let through: its constraint leaves, the iteration goes on.
+      if (wrong_sign_ >= 0) {
+        if (!countIteration()) return QpStatus::IterationLimit;
+        removeAt(wrong_sign_);
+        continue;
+      }
+      if (!mostViolated(c, sign)) {
+        return accuracy <= settings_.inaccurate_ratio ? QpStatus::Inaccurate
+                                                      : QpStatus::NumericalError;
+      }
+    }
+    if (!countIteration()) return QpStatus::IterationLimit;
+    if (tryAdd(c, sign, Scalar(0))) continue;
     // A pivot that looks dependent may be rounding accumulated over many
-    // updates of the factor: rebuild it once from the Gram entries and retry.
-    if (tryAdd(c, sign, Scalar(0)) || (refactorIfStale() && tryAdd(c, sign, Scalar(0)))) continue;
+    // updates of the factor: rebuild it from the Gram entries and retry.
+    if (updates_since_rebuild_ > 0) {
+      const QpStatus rebuilt = rebuild();
+      if (rebuilt != QpStatus::Optimal) return rebuilt;
+      if (tryAdd(c, sign, Scalar(0))) continue;
+    }
 
-    // 4. c depends on W: n_c = Σ p_i n_i. Raising λ_c by t while lowering λ_W
+    // 4. c depends on W: g_c = Σ p_i g_i. Raising λ_c by t while lowering λ_W
     //    by t·p keeps x and improves the dual by t times c's violation, so
     //    either a member of W reaches zero and leaves, or the dual is
-    //    unbounded and the primal infeasible.
-    for (int attempt = 0; attempt < n_; ++attempt) {
+    //    unbounded: a ray that proves the primal infeasible, if it checks out.
+    for (int attempt = 0; attempt <= n_; ++attempt) {
       const int qq = ldl_.size();
-      ensureDirection(c);
       Scalar diagonal;
-      gramColumn(c, sign, column_, diagonal);
+      gramColumn(c, sign, qq, diagonal);
       ldl_.solve(column_, direction_);
       int leaving = -1;
       Scalar t = Scalar(0);
       for (int i = 0; i < qq; ++i) {
-        if (isEquality(ws_constraint_(i)) || !(direction_(i) > Scalar(0))) continue;
-        const Scalar ratio = lambda_star_(i) / direction_(i);
-        if (leaving < 0 || ratio < t) {
-          t = ratio;
+        const int w = ws_constraint_[i];
+        if (isEquality(w) || !(direction_[i] > Scalar(0))) continue;
+        const Scalar r = lambda_star_[i] / direction_[i];
+        if (leaving < 0 || r < t || (smallest_index_rule_ && r == t && w < ws_constraint_[leaving])) {
+          t = r;
           leaving = i;
         }
       }
       if (leaving < 0) {
-        // Before calling it infeasible, rule out rounding: at a degenerate
-        // vertex a constraint through it can look violated by ~1e-8 after
-        // many updates. Rebuild the factor and re-solve once; a violation
-        // that persists but stays within √ε of scale is accepted as met.
-        if (!refreshed) {
-          refreshed = true;
-          refactor();
-          break;
+        if (provesInfeasible(c, sign)) return QpStatus::Infeasible;
+        // Not proven: c may be independent after all, only nearly parallel
+        // (in the H⁻¹ metric) to the working set. A stale factor is rebuilt
+        // and the iteration repeated; otherwise c joins with any pivot above
+        // rounding, or is set aside for this solve (the verification still
+        // judges it) while the other constraints are looked at.
+        if (updates_since_rebuild_ > 0) {
+          const QpStatus rebuilt = rebuild();
+          if (rebuilt != QpStatus::Optimal) return rebuilt;
+        } else if (!tryAdd(c, sign, Scalar(0), true)) {
+          aside_[c] = 1;
         }
-        const Scalar bound = activeValue(c, sign);
-        const Scalar excess = Scalar(sign) * (normalValue(c, x_) - bound);
-        const Scalar norm = c < n_ ? Scalar(1) : row_norm_(c - n_);
-        const Scalar scale =
-            Scalar(1) + std::max(std::abs(bound), norm * x_.cwiseAbs().maxCoeff());
-        if (excess <= std::sqrt(std::numeric_limits<Scalar>::epsilon()) * scale) {
-          return QpStatus::Optimal;
-        }
-        return QpStatus::Infeasible;
+        break;
       }
       t = std::max(t, Scalar(0));
-      for (int i = 0; i < qq; ++i) lambda_star_(i) -= t * direction_(i);
+      noteStep(t);
+      for (int i = 0; i < qq; ++i) lambda_star_[i] -= t * direction_[i];
       removeAt(leaving);
-      if (++info_.iterations > iteration_limit_) return QpStatus::IterationLimit;
+      if (!countIteration()) return QpStatus::IterationLimit;
       if (tryAdd(c, sign, t)) break;
     }
   }
 }
 
+// y from λ* (y = side·λ*), and every bound of the working set exactly at its
+// side. A multiplier within n·ε·Y of zero is zero, Y the largest |y_c|‖N_c‖∞
+// among the constraints coupled to it: that is the rounding level of the
+// Gram solve, which mixes the multipliers of constraints that share a block
+// of H, directly or through a chain (group_: union-find over the blocks).
 template <typename Scalar>
-QpStatus QpCore<Scalar>::finish(QpStatus status) {
+void QpCore<Scalar>::setMultipliers() {
   const int q = ldl_.size();
-  if (status != QpStatus::Optimal) primalFromMultipliers();
-  if (!detail::allFinite(x_)) return fail(QpStatus::NotPositiveDefinite);
-
-  bound_mult_.setZero();
-  row_mult_.head(m_).setZero();
-  Scalar held = Scalar(0);  // Σ y_c · a_cᵀx over the working set
+  const int blocks = state_.num_blocks;
+  auto root = [&](int b) {
+    while (group_[b] != b) b = group_[b] = group_[group_[b]];
+    return b;
+  };
+  for (int b = 0; b < blocks; ++b) group_[b] = b;
+  auto first_block = [&](int c) {
+    if (c < n_) return block_of_[c];
+    const Scalar* row = rows_.data + (c - n_) * rows_.row_stride;
+    int first = -1;
+    for (int j = 0; j < n_; ++j) {
+      if (row[j * rows_.col_stride] == Scalar(0)) continue;
+      const int b = root(block_of_[j]);
+      if (first < 0) {
+        first = b;
+      } else if (b != first) {
+        group_[b] = first;
+      }
+    }
+    return first;
+  };
+  for (int i = 0; i < q; ++i) first_block(ws_constraint_[i]);
+  Scalar* largest = scratch_b_;  // per group
+  std::fill(largest, largest + blocks, Scalar(0));
+  auto height = [&](int c) { return c < n_ ? Scalar(1) : rowMaxAbs(c - n_); };
   for (int i = 0; i < q; ++i) {
-    const int c = ws_constraint_(i);
-    const Scalar y = lambda_star_(i) * Scalar(ws_sign_(i));
-    if (status == QpStatus::Optimal && c < n_) x_(c) = activeValue(c, ws_sign_(i));
-    if (isEquality(c)) active_(c) = static_cast<signed char>(QpSide::Upper);  // as documented
+    const int b = first_block(ws_constraint_[i]);
+    if (b >= 0) largest[root(b)] = std::max(largest[root(b)], std::abs(lambda_star_[i]) * height(ws_constraint_[i]));
+  }
+  const Scalar rounding = Scalar(n_) * std::numeric_limits<Scalar>::epsilon();
+  for (int i = 0; i < q; ++i) {
+    const int c = ws_constraint_[i];
+    const int b = first_block(c);
+    const Scalar level = b >= 0 ? rounding * largest[root(b)] : Scalar(0);
+    if (std::abs(lambda_star_[i]) * height(c) <= level) lambda_star_[i] = Scalar(0);
+  }
+  std::fill(bound_mult_, bound_mult_ + n_, Scalar(0));
+  std::fill(row_mult_, row_mult_ + max_m_, Scalar(0));
+  for (int i = 0; i < q; ++i) {
+    const int c = ws_constraint_[i];
+    const Scalar y = lambda_star_[i] * Scalar(ws_sign_[i]);
     if (c < n_) {
-      bound_mult_(c) = y;
+      bound_mult_[c] = y;
+      x_[c] = activeValue(c, ws_sign_[i]);
     } else {
-      row_mult_(c - n_) = y;
+      row_mult_[c - n_] = y;
     }
   }
-  Scalar violation = Scalar(0);
-  for (int i = 0; i < n_; ++i) {
-    violation = std::max({violation, lb_(i) - x_(i), x_(i) - ub_(i)});
-    held += bound_mult_(i) * x_(i);
+}
+
+// The acceptance tests of QpStatus at the current x and λ*, refined by up to
+// settings.refinement_steps Newton steps while they fail (if may_refine). Returns
+// tolerance_ratio; leaves r = Hx + f + Σ y N in scratch_a_ and A x in row_value_.
+template <typename Scalar>
+Scalar QpCore<Scalar>::verify(bool may_refine) {
+  for (int step = 0;; ++step) {
+    setMultipliers();
+    const int q = ldl_.size();
+    Scalar* r = scratch_a_;
+    Scalar* size = scratch_b_;
+    multiplyByHessian(x_, r, size);
+    info_.objective = Scalar(0.5) * ConstVectorMap(x_, n_).dot(ConstVectorMap(r, n_)) +
+                      ConstVectorMap(f_, n_).dot(ConstVectorMap(x_, n_));
+    for (int i = 0; i < n_; ++i) {
+      r[i] += f_[i] + bound_mult_[i];
+      size[i] += std::abs(f_[i]) + std::abs(bound_mult_[i]);
+    }
+    for (int k = 0; k < m_; ++k) {
+      if (row_mult_[k] == Scalar(0)) continue;
+      rowAxpy(k, row_mult_[k], r);
+      rowMagnitudeAxpy(k, std::abs(row_mult_[k]), size);
+    }
+    // Stationarity entry by entry against its own terms' magnitude (the
+    // componentwise backward error); a wrong-signed multiplier against the
+    // entries its normal touches.
+    const Scalar dual_tol = settings_.dual_tolerance;
+    Scalar worst = Scalar(0);
+    for (int i = 0; i < n_; ++i) worst = std::max(worst, ratio(std::abs(r[i]), dual_tol * size[i]));
+    info_.dual_residual = ConstVectorMap(r, n_).cwiseAbs().maxCoeff();
+    wrong_sign_ = -1;
+    Scalar worst_sign = Scalar(0);
+    for (int i = 0; i < q; ++i) {
+      const int c = ws_constraint_[i];
+      if (isEquality(c) || !(lambda_star_[i] < Scalar(0))) continue;
+      const Scalar wrong = -lambda_star_[i];
+      Scalar measured = Scalar(0);
+      if (c < n_) {
+        measured = ratio(wrong, dual_tol * size[c]);
+      } else {
+        const Scalar* row = rows_.data + (c - n_) * rows_.row_stride;
+        for (int j = 0; j < n_; ++j) {
+          const Scalar a = std::abs(row[j * rows_.col_stride]);
+          if (a > Scalar(0)) measured = std::max(measured, ratio(wrong * a, dual_tol * size[j]));
+        }
+      }
+      if (measured > worst_sign) {
+        worst_sign = measured;
+        if (measured > Scalar(1)) wrong_sign_ = i;
+      }
+    }
+    worst = std::max(worst, worst_sign);
+    // Primal: violation, or for a held side the distance to it.
+    const Scalar tol = settings_.primal_tolerance;
+    Scalar violation = Scalar(0);
+    auto check = [&](int c, Scalar value, Scalar lower, Scalar upper) {
+      const int held = active_[c];
+      Scalar excess = std::max({lower - value, value - upper, Scalar(0)});
+      if (held != 0) excess = std::abs(value - activeValue(c, held));
+      if (!(excess == Scalar(0))) {  // NaN continues too
+        violation = std::max(violation, excess);
+        worst = std::max(worst, ratio(excess, tol * (normalNorm(c) + normalMagnitude(c, x_))));
+      }
+    };
+    for (int i = 0; i < n_; ++i) check(i, x_[i], lb_[i], ub_[i]);
+    rowsTimes(x_, row_value_);
+    for (int k = 0; k < m_; ++k) check(n_ + k, row_value_[k], la_[k], ua_[k]);
+    info_.primal_residual = violation;
+    info_.tolerance_ratio = worst;
+    if (!(worst > Scalar(1)) || !may_refine || step >= settings_.refinement_steps) return worst;
+    refine();
+    ++info_.refinements;
   }
-  if (m_ > 0) row_value_.head(m_).noalias() = rows_t_.transpose() * x_;
-  for (int k = 0; k < m_; ++k) {
-    violation = std::max({violation, la_(k) - row_value_(k), row_value_(k) - ua_(k)});
-    held += row_mult_(k) * row_value_(k);
+}
+
+// One Newton step on the working set's KKT system
+//     [H  N_Wᵀ] [dx]     [r_d]        r_d = Hx + f + N_Wᵀy
+//     [N_W  0 ] [dy] = − [r_p],       r_p = N_W x − b_W,
+// through the factor: G dy = r_p − N_W H⁻¹r_d, dx = −H⁻¹(r_d + N_Wᵀdy).
+// Recovers the digits that x₀ − H⁻¹N_Wᵀλ loses to cancellation (H tiny or
+// huge against f) and that a factor built by many updates has lost.
+template <typename Scalar>
+void QpCore<Scalar>::refine() {
+  const int q = ldl_.size();
+  Scalar* rd = scratch_a_;
+  multiplyByBlocks(rd, candidate_);  // z = H⁻¹r_d
+  candidate_of_ = -1;
+  for (int i = 0; i < q; ++i) {
+    const int c = ws_constraint_[i];
+    const int s = ws_sign_[i];
+    const Scalar rp = (c < n_ ? x_[c] : row_value_[c - n_]) - activeValue(c, s);
+    column_[i] = Scalar(s) * (rp - normalValue(c, candidate_));
   }
-  info_.primal_residual = violation;
-  info_.active_constraints = q;
-  if (settings_->compute_residuals) {
-    // Reuse x_unc_ as scratch: it is not needed after the solve.
-    multiplyByBlocks(hessian_, hessian_by_block_, x_, x_unc_);
-    info_.objective = Scalar(0.5) * x_.dot(x_unc_) + f_.dot(x_);
-    x_unc_ += f_ + bound_mult_;
-    if (m_ > 0) x_unc_.noalias() += rows_t_ * row_mult_.head(m_);
-    info_.dual_residual = x_unc_.cwiseAbs().maxCoeff();
-  } else {
-    // With Hx = −f − y_b − Aᵀy_r: ½xᵀHx + fᵀx = ½fᵀx − ½ Σ y_c a_cᵀx.
-    info_.objective = Scalar(0.5) * (f_.dot(x_) - held);
+  ldl_.solve(column_, direction_);  // dλ = side·dy
+  for (int i = 0; i < q; ++i) {
+    const int c = ws_constraint_[i];
+    const Scalar dy = direction_[i] * Scalar(ws_sign_[i]);
+    if (c < n_) {
+      rd[c] += dy;
+    } else {
+      rowAxpy(c - n_, dy, rd);
+    }
+    lambda_star_[i] += direction_[i];
   }
+  multiplyByBlocks(rd, candidate_);
+  for (int i = 0; i < n_; ++i) x_[i] -= candidate_[i];
+}
+
+template <typename Scalar>
+QpStatus QpCore<Scalar>::finish(QpStatus status) {
+  if (status != QpStatus::Optimal && status != QpStatus::Inaccurate &&
+      status != QpStatus::NumericalError) {
+    // Infeasible and the limits: report the last iterate and its residuals.
+    primalFromMultipliers();
+    verify(false);
+  }
+  info_.active_constraints = ldl_.size();
+  for (int i = 0; i < ldl_.size(); ++i) {
+    const int c = ws_constraint_[i];
+    if (isEquality(c)) active_[c] = static_cast<signed char>(QpSide::Upper);  // as documented
+  }
+  const bool finite_answer = allFiniteSum(ConstVectorMap(x_, n_)) &&
+                             allFiniteSum(ConstVectorMap(bound_mult_, n_)) &&
+                             allFiniteSum(ConstVectorMap(row_mult_, max_m_));
   // Overflow (data near the floating-point range) leaves no trustworthy
   // answer: report it as bad input rather than let inf or NaN out.
-  if (!std::isfinite(info_.objective) || !std::isfinite(info_.primal_residual) ||
-      !std::isfinite(info_.dual_residual)) {
-    return fail(QpStatus::InvalidInput);
+  if (!finite_answer || !std::isfinite(info_.objective) || !std::isfinite(info_.primal_residual) ||
+      !std::isfinite(info_.dual_residual) || !std::isfinite(info_.tolerance_ratio)) {
+    return refuse(status == QpStatus::Optimal || status == QpStatus::Inaccurate
+                      ? QpStatus::InvalidInput
+                      : QpStatus::NumericalError);
   }
   info_.status = status;
   return status;

@@ -1,6 +1,6 @@
-// Member definitions of mpc::QpSolver: storage and forwarding to the
-// algorithm in detail::QpCore. Included at the end of <mpc/qp/qp_solver.hpp>,
-// which holds the interface and the documentation.
+// Member definitions of mpc::QpSolver: argument checks and the hand-over to
+// the algorithm in detail::QpCore. Included at the end of
+// <mpc/qp/qp_solver.hpp>, which holds the interface and the documentation.
 #pragma once
 
 #include <mpc/qp/qp_solver.hpp>
@@ -9,66 +9,57 @@ namespace mpc {
 
 template <typename Scalar, int NumVars, int MaxRows>
 QpSolver<Scalar, NumVars, MaxRows>::QpSolver() : QpSolver(NumVars, MaxRows) {
-  static_assert(NumVars != Eigen::Dynamic && MaxRows != Eigen::Dynamic,
+  static_assert(fixed_sizes,
                 "QpSolver(): give the sizes at run time when a template size is Dynamic");
 }
 
 template <typename Scalar, int NumVars, int MaxRows>
-QpSolver<Scalar, NumVars, MaxRows>::QpSolver(int num_vars, int max_rows) {
+QpSolver<Scalar, NumVars, MaxRows>::QpSolver(int num_vars, int max_rows)
+    : workspace_(detail::QpLayout(num_vars, max_rows).size()) {
   eigen_assert(num_vars > 0 && max_rows >= 0 && "QpSolver: sizes must be positive");
   eigen_assert((NumVars == Eigen::Dynamic || NumVars == num_vars) &&
                "QpSolver: num_vars disagrees with the template");
   eigen_assert((MaxRows == Eigen::Dynamic || MaxRows == max_rows) &&
                "QpSolver: max_rows disagrees with the template");
-  const int n = num_vars;
-  const int m = std::max(max_rows, 1);  // storage for at least one row keeps Eigen's vector shapes
-  Storage& s = store_;
-  for (auto* a : {&s.hessian, &s.hinv, &s.hessian_by_block, &s.inverse_by_block, &s.ldl_factor}) {
-    detail::allocate(*a, n, n);
-  }
-  for (auto* v : {&s.order, &s.block_end, &s.position, &s.block_of, &s.next_twin,
-                  &s.ws_constraint}) {
-    detail::allocate(*v, n, 1);
-  }
-  for (auto* v : {&s.has_earlier_twin, &s.ws_sign}) detail::allocate(*v, n, 1);
-  for (auto* v : {&s.f, &s.lb, &s.ub, &s.x_unc, &s.gathered, &s.product, &s.x, &s.bound_mult,
-                  &s.lambda_star, &s.lambda, &s.column, &s.direction, &s.ldl_pivots,
-                  &s.ldl_work}) {
-    detail::allocate(*v, n, 1);
-  }
-  detail::allocate(s.at, n, m);
-  detail::allocate(s.hinv_at, n, m);
-  for (auto* v : {&s.la, &s.ua, &s.row_norm, &s.row_value, &s.row_unc, &s.row_mult}) {
-    detail::allocate(*v, m, 1);
-  }
-  detail::allocate(s.have_direction, m, 1);
-  detail::allocate(s.active, n + m, 1);
-  detail::allocate(s.warm, n + m, 1);
-  core_.bind(store_, settings, n, max_rows);
-}
-
-template <typename Scalar, int NumVars, int MaxRows>
-QpSolver<Scalar, NumVars, MaxRows>::QpSolver(const QpSolver& other)
-    : settings(other.settings), store_(other.store_), core_(other.core_) {
-  core_.bind(store_, settings, other.numVars(), other.maxRows());
-}
-
-template <typename Scalar, int NumVars, int MaxRows>
-QpSolver<Scalar, NumVars, MaxRows>& QpSolver<Scalar, NumVars, MaxRows>::operator=(
-    const QpSolver& other) {
-  if (this == &other) return *this;
-  settings = other.settings;
-  store_ = other.store_;  // dynamic members may reallocate: bind again
-  core_.assign(other.core_);
-  core_.bind(store_, settings, other.numVars(), other.maxRows());
-  return *this;
+  state_.n = num_vars;
+  state_.max_m = max_rows;
 }
 
 template <typename Scalar, int NumVars, int MaxRows>
 template <typename DerivedH>
 QpStatus QpSolver<Scalar, NumVars, MaxRows>::setHessian(
     const Eigen::MatrixBase<DerivedH>& hessian) {
-  return core_.setHessian(hessian);
+  return core().setHessian(hessian);
+}
+
+template <typename Scalar, int NumVars, int MaxRows>
+template <typename DerivedA>
+detail::RowsAccess<Scalar> QpSolver<Scalar, NumVars, MaxRows>::rowsOf(
+    const Eigen::MatrixBase<DerivedA>& A) {
+  static_assert((DerivedA::Flags & Eigen::DirectAccessBit) != 0,
+                "QpSolver::solve reads A in place: pass a matrix, map, block or transpose of "
+                "one (evaluate an expression into storage first)");
+  return {A.derived().data(), A.rowStride(), A.colStride()};
+}
+
+template <typename Scalar, int NumVars, int MaxRows>
+template <typename DerivedF, typename DerivedL, typename DerivedU, typename DerivedA,
+          typename DerivedLA, typename DerivedUA>
+QpStatus QpSolver<Scalar, NumVars, MaxRows>::solveImpl(
+    const Eigen::MatrixBase<DerivedF>& f, const Eigen::MatrixBase<DerivedL>& lb,
+    const Eigen::MatrixBase<DerivedU>& ub, const Eigen::MatrixBase<DerivedA>& A,
+    const Eigen::MatrixBase<DerivedLA>& lA, const Eigen::MatrixBase<DerivedUA>& uA,
+    const Scalar* directions, Eigen::Index direction_stride, bool directions_ok) {
+  detail::QpCore<Scalar> solver = core();
+  state_.info = QpInfo<Scalar>{};
+  state_.info.warm_started = state_.warm_pending;
+  const Eigen::Index m = A.rows();
+  const bool shapes_ok = m <= maxRows() && (m == 0 || A.cols() == numVars()) && lA.size() == m &&
+                         uA.size() == m;
+  if (!state_.hessian_ready || !shapes_ok || !directions_ok || !solver.loadVectors(f, lb, ub, lA, uA)) {
+    return solver.refuse(QpStatus::InvalidInput);
+  }
+  return solver.solve(static_cast<int>(m), rowsOf(A), directions, direction_stride);
 }
 
 template <typename Scalar, int NumVars, int MaxRows>
@@ -76,7 +67,9 @@ template <typename DerivedF, typename DerivedL, typename DerivedU>
 QpStatus QpSolver<Scalar, NumVars, MaxRows>::solve(const Eigen::MatrixBase<DerivedF>& f,
                                                     const Eigen::MatrixBase<DerivedL>& lb,
                                                     const Eigen::MatrixBase<DerivedU>& ub) {
-  return core_.solve(f, lb, ub);
+  const Eigen::Matrix<Scalar, 0, 1> none;
+  const Eigen::Matrix<Scalar, 0, 0> no_rows;
+  return solveImpl(f, lb, ub, no_rows, none, none, nullptr, 0, true);
 }
 
 template <typename Scalar, int NumVars, int MaxRows>
@@ -88,25 +81,49 @@ QpStatus QpSolver<Scalar, NumVars, MaxRows>::solve(const Eigen::MatrixBase<Deriv
                                                     const Eigen::MatrixBase<DerivedA>& A,
                                                     const Eigen::MatrixBase<DerivedLA>& lA,
                                                     const Eigen::MatrixBase<DerivedUA>& uA) {
-  return core_.solve(f, lb, ub, A, lA, uA);
+  return solveImpl(f, lb, ub, A, lA, uA, nullptr, 0, true);
 }
 
 template <typename Scalar, int NumVars, int MaxRows>
 template <typename DerivedF, typename DerivedL, typename DerivedU, typename DerivedA,
           typename DerivedLA, typename DerivedUA, typename DerivedD>
-QpStatus QpSolver<Scalar, NumVars, MaxRows>::solve(
+QpStatus QpSolver<Scalar, NumVars, MaxRows>::solveWithDirections(
     const Eigen::MatrixBase<DerivedF>& f, const Eigen::MatrixBase<DerivedL>& lb,
     const Eigen::MatrixBase<DerivedU>& ub, const Eigen::MatrixBase<DerivedA>& A,
     const Eigen::MatrixBase<DerivedLA>& lA, const Eigen::MatrixBase<DerivedUA>& uA,
     const Eigen::MatrixBase<DerivedD>& row_directions) {
-  return core_.solve(f, lb, ub, A, lA, uA, row_directions);
+  static_assert((DerivedD::Flags & Eigen::DirectAccessBit) != 0,
+                "QpSolver::solveWithDirections reads the directions in place: pass stored columns");
+  const bool ok = row_directions.rows() == numVars() && row_directions.cols() == A.rows() &&
+                  (A.rows() == 0 || row_directions.rowStride() == 1);
+  return solveImpl(f, lb, ub, A, lA, uA, row_directions.derived().data(),
+                   row_directions.colStride(), ok);
 }
 
 template <typename Scalar, int NumVars, int MaxRows>
-void QpSolver<Scalar, NumVars, MaxRows>::setWarmStart(const ActiveSet& active) {
-  if (active.size() != store_.warm.size()) return;
-  store_.warm = active;
-  core_.armWarmStart();
+template <typename DerivedS>
+QpStatus QpSolver<Scalar, NumVars, MaxRows>::setWarmStart(const Eigen::MatrixBase<DerivedS>& active) {
+  if (active.size() != numVars() + maxRows()) return QpStatus::InvalidInput;
+  signed char* warm = workspace_.sign + layout().warmSigns();
+  for (Eigen::Index c = 0; c < active.size(); ++c) warm[c] = static_cast<signed char>(active(c));
+  state_.warm_pending = true;
+  return QpStatus::Optimal;
+}
+
+template <typename Scalar, int NumVars, int MaxRows>
+template <typename DerivedV, typename DerivedOut>
+QpStatus QpSolver<Scalar, NumVars, MaxRows>::multiplyByHessianInverse(
+    const Eigen::MatrixBase<DerivedV>& v, const Eigen::MatrixBase<DerivedOut>& out_) {
+  auto& out = const_cast<Eigen::MatrixBase<DerivedOut>&>(out_);  // Eigen's idiom for blocks
+  if (!state_.hessian_ready || v.size() != numVars() || out.size() != numVars()) {
+    return QpStatus::InvalidInput;
+  }
+  Scalar* in = workspace_.scalar + layout().vector(detail::kScratchA);
+  Scalar* result = workspace_.scalar + layout().vector(detail::kScratchB);
+  for (int i = 0; i < numVars(); ++i) in[i] = v(i);
+  core().multiplyByInverse(in, result);
+  for (int i = 0; i < numVars(); ++i) out(i) = result[i];
+  return QpStatus::Optimal;
 }
 
 }  // namespace mpc

@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# Builds the libFuzzer target of the QP solver (clang, ASan + UBSan) and runs
+# it for SECONDS (default 60) from the committed seed corpus.
+#
+#   bash tests/fuzz/run.sh [SECONDS]      # CI: 60 s; a long run: 1800
+#
+# A failing input lands in build/fuzz/artifacts/; copy it into
+# tests/fuzz/regressions/, where the test "QP trust: the fuzz corpus ..."
+# replays it on every test run. Skipped, with a message, without clang.
+set -euo pipefail
+
+cd "$(dirname "${BASH_SOURCE[0]}")/../.."
+seconds=${1:-60}
+cxx=${MPC_FUZZ_CXX:-clang++}
+
+if ! command -v "$cxx" >/dev/null 2>&1; then
+  echo "fuzz: $cxx not found; skipped (install clang and libclang-rt-dev)"
+  exit 0
+fi
+out=build/fuzz
+mkdir -p "$out/corpus" "$out/artifacts"
+probe="$out/probe.cpp"
+printf 'extern "C" int LLVMFuzzerTestOneInput(const unsigned char*, unsigned long) { return 0; }\n' >"$probe"
+if ! "$cxx" -fsanitize=fuzzer "$probe" -o "$out/probe" >/dev/null 2>&1; then
+  echo "fuzz: $cxx cannot link libFuzzer; skipped (install libclang-rt-dev)"
+  exit 0
+fi
+
+eigen_include=$(pkg-config --cflags-only-I eigen3 2>/dev/null || echo "-I/usr/include/eigen3")
+echo "fuzz: building fuzz_qp"
+"$cxx" -std=c++17 -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
+  -Iinclude -Itests ${eigen_include//-I/-isystem } tests/fuzz/fuzz_qp.cpp -o "$out/fuzz_qp"
+
+echo "fuzz: running fuzz_qp for $seconds s"
+set +e
+"$out/fuzz_qp" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=4096 -print_final_stats=1 \
+  -artifact_prefix="$out/artifacts/" "$out/corpus" tests/fuzz/corpus >"$out/log.txt" 2>&1
+status=$?
+set -e
+grep -v -e ' NEW ' -e ' REDUCE ' -e ' pulse ' "$out/log.txt" | tail -40
+if [ "$status" -ne 0 ]; then
+  echo "fuzz: fuzz_qp FAILED (exit $status); inputs in $out/artifacts/"
+  exit 1
+fi
+echo "fuzz: fuzz_qp passed ($seconds s)"

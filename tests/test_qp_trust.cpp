@@ -1,0 +1,349 @@
+// An Optimal to trust: the wrong verdicts found by fuzzing (tests/data/qp-bugs)
+// as regression tests, every Optimal judged by the long-double oracle, and
+// the solver's verdict invariant to the scale of the data (H and f together,
+// a row and its sides, unrelated large variables), in double and float.
+#include <mpc/qp/qp_solver.hpp>
+
+#include "fuzz/qp_fuzz_case.hpp"
+#include "qp_oracle.hpp"
+#include "qp_test_utils.hpp"
+#include "qpseq.hpp"
+
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <dirent.h>
+#include <fstream>
+#include <iterator>
+#include <string>
+#include <vector>
+
+namespace {
+
+using mpc::QpStatus;
+using mpc::sim::QpProblem;
+using qptest::QpData;
+using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+std::vector<QpProblem> bugFile(const std::string& name) {
+  const auto seq = mpc::sim::readQpSequence(std::string(MPC_TEST_DATA_DIR) + "/qp-bugs/" + name);
+  REQUIRE(seq.error.empty());
+  return seq.problems;
+}
+
+/// Solves p with a fresh dynamic solver of Scalar; returns the status.
+template <typename Scalar = double>
+struct Solved {
+  QpStatus status = QpStatus::NotRun;
+  Eigen::VectorXd x;
+  qporacle::Verdict verdict;  ///< the oracle's judgement of the answer
+  mpc::QpInfo<Scalar> info;
+};
+
+template <typename Scalar = double>
+Solved<Scalar> solveProblem(const QpData<double>& qp_in) {
+  const QpData<Scalar> qp = qp_in.template cast<Scalar>();
+  mpc::QpSolver<Scalar> solver(qp.n(), qp.m());
+  REQUIRE(solver.setHessian(qp.H) == QpStatus::Optimal);
+  const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> A = qp.A;
+  Solved<Scalar> out;
+  out.status = solver.solve(qp.f, qp.lb, qp.ub, A, qp.lA, qp.uA);
+  out.x = solver.solution().template cast<double>();
+  out.info = solver.info();
+  const qporacle::Problem p = qporacle::makeProblem(qp.H, qp.f, qp.lb, qp.ub, A, qp.lA, qp.uA);
+  out.verdict = qporacle::judge(p, qporacle::readAnswer(solver, qp.m()),
+                                solver.settings.primal_tolerance, solver.settings.dual_tolerance,
+                                std::numeric_limits<Scalar>::epsilon());
+  return out;
+}
+
+using qptest::toQpData;
+
+double relativeError(const Eigen::VectorXd& x, const Eigen::VectorXd& reference) {
+  return (x - reference).cwiseAbs().maxCoeff() / std::max(1.0, reference.cwiseAbs().maxCoeff());
+}
+
+}  // namespace
+
+TEST_CASE("QP trust: every fuzzing find has the right verdict", "[qp][trust][regression]") {
+  for (const char* name :
+       {"bound-tolerance-scaled-by-x.qpseq", "cancellation-wrong-optimal.qpseq",
+        "false-infeasible.qpseq", "objective-scale-changes-optimum.qpseq",
+        "optimal-with-huge-dual-residual.qpseq", "zero-row-skips-constraints.qpseq"}) {
+    for (const QpProblem& p : bugFile(name)) {
+      CAPTURE(name, p.index);
+      const Solved<> s = solveProblem(toQpData(p));
+      CAPTURE(mpc::toString(s.status), s.info.tolerance_ratio);
+      // Never an Optimal the oracle rejects; the known optimum where stored.
+      if (s.status == QpStatus::Optimal) CHECK(s.verdict.worst() <= 2);
+      if (p.x) {
+        CHECK(s.status != QpStatus::Infeasible);
+        if (s.status == QpStatus::Optimal) CHECK(relativeError(s.x, *p.x) <= 1e-6);
+      }
+    }
+  }
+}
+
+TEST_CASE("QP trust: the bound tolerance ignores unrelated variables", "[qp][trust][regression]") {
+  const auto problems = bugFile("bound-tolerance-scaled-by-x.qpseq");
+  const Solved<> optimum = solveProblem(toQpData(problems[0]));
+  REQUIRE(optimum.status == QpStatus::Optimal);
+  CHECK(optimum.x(1) == 0.5);  // held at its bound, not 1e-9·1e9 below it
+  CHECK(optimum.x(0) == Approx(1e9).epsilon(1e-12));
+  CHECK(solveProblem(toQpData(problems[1])).status == QpStatus::Infeasible);
+}
+
+TEST_CASE("QP trust: cancellation in x0 - H^-1 N^T lambda is refined away",
+          "[qp][trust][regression]") {
+  const auto problems = bugFile("cancellation-wrong-optimal.qpseq");
+  const Solved<> optimum = solveProblem(toQpData(problems[0]));
+  REQUIRE(optimum.status == QpStatus::Optimal);
+  CHECK(optimum.x(0) == Approx(1.0).epsilon(1e-12));
+  CHECK(optimum.info.refinements >= 1);
+  CHECK(solveProblem(toQpData(problems[1])).status == QpStatus::Infeasible);
+}
+
+TEST_CASE("QP trust: a relative dual tolerance keeps the minimiser under scaling",
+          "[qp][trust][regression]") {
+  const auto problems = bugFile("objective-scale-changes-optimum.qpseq");
+  const Solved<> base = solveProblem(toQpData(problems[0]));
+  const Solved<> scaled = solveProblem(toQpData(problems[1]));
+  REQUIRE(base.status == QpStatus::Optimal);
+  REQUIRE(scaled.status == QpStatus::Optimal);
+  CHECK(relativeError(scaled.x, base.x) <= 1e-12);
+}
+
+TEST_CASE("QP trust: a zero row is infeasible and hides no other constraint",
+          "[qp][trust][regression]") {
+  CHECK(solveProblem(toQpData(bugFile("zero-row-skips-constraints.qpseq")[0])).status ==
+        QpStatus::Infeasible);
+  // The same zero row with a side it meets (0 ≥ −1e-8): the bounds decide.
+  QpData<double> qp = toQpData(bugFile("zero-row-skips-constraints.qpseq")[0]);
+  qp.lA(0) = -1e-8;
+  const Solved<> met = solveProblem(qp);
+  REQUIRE(met.status == QpStatus::Optimal);
+  CHECK(met.x == Eigen::Vector2d(5.0, 5.0));
+}
+
+TEST_CASE("QP trust: parallel rows are neither a false infeasibility nor a wrong optimum",
+          "[qp][trust][regression]") {
+  const QpProblem p = bugFile("false-infeasible.qpseq")[0];
+  const Solved<> s = solveProblem(toQpData(p));
+  REQUIRE(s.status == QpStatus::Optimal);
+  CHECK(relativeError(s.x, *p.x) <= 1e-6);
+  const QpProblem q = bugFile("optimal-with-huge-dual-residual.qpseq")[0];
+  const Solved<> t = solveProblem(toQpData(q));
+  CHECK(t.status != QpStatus::Optimal);
+}
+
+TEST_CASE("QP trust: wrong caller-supplied directions never give a wrong Optimal",
+          "[qp][trust][directions]") {
+  qptest::Rng rng(77);
+  int judged = 0;
+  for (int trial = 0; trial < 60; ++trial) {
+    qptest::RandomQpOptions o;
+    o.n = 6;
+    o.m_ineq = 5;
+    o.m_eq = 1;
+    const QpData<double> qp = qptest::randomFeasibleQp(rng, o);
+    mpc::QpSolver<double> solver(qp.n(), qp.m());
+    REQUIRE(solver.setHessian(qp.H) == QpStatus::Optimal);
+    // Right directions, then three kinds of wrong ones.
+    Eigen::MatrixXd directions = qp.H.llt().solve(qp.A.transpose());
+    if (trial % 4 == 1) directions *= 1.5;
+    if (trial % 4 == 2) directions = Eigen::MatrixXd::Random(qp.n(), qp.m());
+    if (trial % 4 == 3) directions.col(0).setZero();
+    const RowMajor A = qp.A;
+    const QpStatus status = solver.solveWithDirections(qp.f, qp.lb, qp.ub, A, qp.lA, qp.uA, directions);
+    CAPTURE(trial, mpc::toString(status));
+    if (trial % 4 == 0) CHECK(status == QpStatus::Optimal);
+    if (status == QpStatus::Optimal) {
+      const qporacle::Problem p = qporacle::makeProblem(qp.H, qp.f, qp.lb, qp.ub, A, qp.lA, qp.uA);
+      CHECK(qporacle::judge(p, qporacle::readAnswer(solver, qp.m()), 1e-9, 1e-9, 0x1p-52).worst() <= 2);
+      ++judged;
+    }
+    CHECK(solver.solution().allFinite());
+  }
+  CHECK(judged >= 15);
+}
+
+namespace {
+
+/// Feasible random problems of several shapes for the property tests.
+QpData<double> propertyProblem(qptest::Rng& rng, int trial) {
+  qptest::RandomQpOptions o;
+  o.n = 2 + trial % 6;
+  o.m_ineq = trial % 5;
+  o.m_eq = trial % 3 == 0 ? 1 : 0;
+  o.condition = trial % 2 == 0 ? 1e2 : 1e4;
+  o.blocks = trial % 4 == 0 ? 2 : 1;
+  return qptest::randomFeasibleQp(rng, o);
+}
+
+template <typename Scalar>
+double minimiserTolerance() {
+  return std::is_same<Scalar, float>::value ? 2e-2 : 1e-6;
+}
+
+template <typename Scalar>
+void checkScaleInvariance(const std::vector<double>& objective_scales,
+                          const std::vector<double>& row_scales, double extra_size) {
+  qptest::Rng rng(std::is_same<Scalar, float>::value ? 11 : 12);
+  int compared = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    const QpData<double> qp = propertyProblem(rng, trial);
+    const Solved<Scalar> base = solveProblem<Scalar>(qp);
+    CAPTURE(trial, mpc::toString(base.status));
+    if (base.status != QpStatus::Optimal) continue;  // float may call a hard one Inaccurate
+    CHECK(base.verdict.worst() <= 2);
+    ++compared;
+    const double tolerance = minimiserTolerance<Scalar>();
+    // H and f scaled together: same minimiser.
+    for (double c : objective_scales) {
+      CAPTURE(c);
+      QpData<double> scaled = qp;
+      scaled.H *= c;
+      scaled.f *= c;
+      const Solved<Scalar> s = solveProblem<Scalar>(scaled);
+      CHECK(s.status == QpStatus::Optimal);
+      if (s.status == QpStatus::Optimal) {
+        CHECK(s.verdict.worst() <= 2);
+        CHECK(relativeError(s.x, base.x) <= tolerance);
+      }
+    }
+    // One row and its sides scaled: same minimiser.
+    for (double d : row_scales) {
+      if (qp.m() == 0) break;
+      CAPTURE(d);
+      QpData<double> scaled = qp;
+      const int k = trial % qp.m();
+      scaled.A.row(k) *= d;
+      scaled.lA(k) *= d;
+      scaled.uA(k) *= d;
+      const Solved<Scalar> s = solveProblem<Scalar>(scaled);
+      CHECK(s.status == QpStatus::Optimal);
+      if (s.status == QpStatus::Optimal) {
+        CHECK(s.verdict.worst() <= 2);
+        CHECK(relativeError(s.x, base.x) <= tolerance);
+      }
+    }
+    // Two unrelated variables, each its own block of H, pulled to ±extra_size
+    // and one of them bounded there: the original minimiser is unchanged.
+    QpData<double> wide = qptest::emptyQp(qp.n() + 2, qp.m());
+    wide.H.topLeftCorner(qp.n(), qp.n()) = qp.H;
+    wide.f.head(qp.n()) = qp.f;
+    wide.f(qp.n()) = -extra_size;
+    wide.f(qp.n() + 1) = 2.0 * extra_size;
+    wide.ub(qp.n()) = 0.5 * extra_size;
+    wide.lb.head(qp.n()) = qp.lb;
+    wide.ub.head(qp.n()) = qp.ub;
+    wide.A.leftCols(qp.n()) = qp.A;
+    wide.lA = qp.lA;
+    wide.uA = qp.uA;
+    const Solved<Scalar> s = solveProblem<Scalar>(wide);
+    CHECK(s.status == QpStatus::Optimal);
+    if (s.status == QpStatus::Optimal) {
+      CHECK(s.verdict.worst() <= 2);
+      CHECK(relativeError(s.x.head(qp.n()), base.x) <= tolerance);
+      CHECK(s.x(qp.n()) == Approx(0.5 * extra_size).epsilon(1e-6));
+      CHECK(s.x(qp.n() + 1) == Approx(-2.0 * extra_size).epsilon(1e-5));
+    }
+  }
+  CHECK(compared >= 30);
+}
+
+}  // namespace
+
+TEST_CASE("QP trust: scale invariance (double)", "[qp][trust][scale]") {
+  checkScaleInvariance<double>({1e-20, 1e-10, 1e10, 1e20}, {1e-10, 1e-5, 1e5, 1e10}, 1e9);
+}
+
+TEST_CASE("QP trust: scale invariance (float)", "[qp][trust][scale][float]") {
+  checkScaleInvariance<float>({1e-12, 1e-6, 1e6, 1e12}, {1e-10, 1e-5, 1e5, 1e10}, 1e6);
+}
+
+TEST_CASE("QP trust: every exit leaves a finite x and a distinct status", "[qp][trust][limits]") {
+  qptest::Rng rng(5);
+  qptest::RandomQpOptions o;
+  o.n = 8;
+  o.m_ineq = 8;
+  o.m_eq = 0;
+  o.p_tight = 0.8;
+  QpData<double> qp = qptest::randomFeasibleQp(rng, o);
+  mpc::QpSolver<double> solver(qp.n(), qp.m());
+  REQUIRE(solver.setHessian(qp.H) == QpStatus::Optimal);
+  REQUIRE(qptest::solveWith(solver, qp) == QpStatus::Optimal);
+  const int needed = solver.info().iterations;
+  REQUIRE(needed >= 2);
+  solver.settings.max_iterations = needed - 1;
+  CHECK(qptest::solveWith(solver, qp) == QpStatus::IterationLimit);
+  CHECK(solver.solution().allFinite());
+  CHECK(solver.info().iterations == needed);
+  CHECK(std::string(mpc::toString(QpStatus::RebuildLimit)) != mpc::toString(QpStatus::IterationLimit));
+}
+
+TEST_CASE("QP trust: degenerate vertices with many duplicated constraints",
+          "[qp][trust][degenerate]") {
+  // A vertex at x = 0 through which pass many rows, each repeated and
+  // rescaled, with bounds through it too, and f pushing through it: the
+  // active set is hugely degenerate. Every answer must be verified and come
+  // well within the iteration cap.
+  qptest::Rng rng(99);
+  for (int trial = 0; trial < 30; ++trial) {
+    const int n = 3 + trial % 4;
+    const int distinct = n + 2;
+    const int copies = 3;
+    QpData<double> qp = qptest::emptyQp(n, distinct * copies);
+    qp.H = qptest::randomSpd(rng, n, 1e3);
+    qp.f = 5.0 * rng.normalVector(n);
+    for (int k = 0; k < distinct; ++k) {
+      Eigen::VectorXd a = rng.normalVector(n);
+      for (int c = 0; c < copies; ++c) {
+        const double scale = c == 0 ? 1.0 : std::pow(10.0, rng.integer(-3, 3));
+        qp.A.row(k * copies + c) = scale * a.transpose();
+        qp.lA(k * copies + c) = 0.0;
+      }
+    }
+    for (int i = 0; i < n; i += 2) qp.lb(i) = 0.0;
+    const Solved<> s = solveProblem(qp);
+    CAPTURE(trial, mpc::toString(s.status), s.info.iterations);
+    REQUIRE(s.status == QpStatus::Optimal);
+    CHECK(s.verdict.worst() <= 2);
+    CHECK(s.info.iterations < 100);
+  }
+}
+
+TEST_CASE("QP trust: the fuzz corpus and every fuzzing find replay cleanly", "[qp][trust][fuzz]") {
+  int cases = 0;
+  for (const char* folder : {"/fuzz/corpus", "/fuzz/regressions"}) {
+    const std::string dir = std::string(MPC_TEST_DATA_DIR) + "/.." + folder;
+    DIR* d = opendir(dir.c_str());
+    if (d == nullptr) continue;
+    while (const dirent* entry = readdir(d)) {
+      if (entry->d_name[0] == '.') continue;
+      const std::string path = dir + "/" + entry->d_name;
+      std::ifstream in(path, std::ios::binary);
+      const std::vector<char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+      CAPTURE(path);
+      CHECK(qpfuzz::runCase(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size()) == "");
+      ++cases;
+    }
+    closedir(d);
+  }
+  CHECK(cases >= 20);
+}
+
+TEST_CASE("QP trust: the workspace fits a flight controller", "[qp][trust][memory]") {
+  static_assert(sizeof(mpc::QpSolver<float, 60, 60>) <= 40 * 1024, "float 60x60 within 40 KiB");
+  CHECK(mpc::QpSolver<float>::workspaceBytes(60, 60) == 4 * 8580 + 1680 + 480);
+  // s·(n² + n(n+1)/2 + n(n−1)/2 + 17n + 6m) + 4·7n + (5n + 3m) bytes.
+  CHECK(mpc::QpSolver<double>::workspaceBytes(60, 60) == 8 * 8580 + 1680 + 480);
+  // Copies are plain and independent (the test of qp random checks answers).
+  mpc::QpSolver<float, 4, 2> a;
+  a.setHessian(Eigen::Matrix4f::Identity());
+  mpc::QpSolver<float, 4, 2> b = a;
+  a.setHessian(2.0f * Eigen::Matrix4f::Identity());
+  Eigen::Vector4f f(1, 2, 3, 4), lb = Eigen::Vector4f::Constant(-10), ub = Eigen::Vector4f::Constant(10);
+  REQUIRE(b.solve(f, lb, ub) == QpStatus::Optimal);
+  CHECK(b.solution().isApprox(-f));
+}
