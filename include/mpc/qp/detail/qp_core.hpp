@@ -77,16 +77,22 @@ class QpCore {
   int blockStart(int b) const { return b == 0 ? 0 : block_end_[b - 1]; }
   long packedColumn(int j) const { return static_cast<long>(j) * n_ - static_cast<long>(j) * (j - 1) / 2; }
   Scalar hessianEntry(int i, int j) const {  // block order, either triangle
+    if (state_.hessian_in_blocks) {
+      const int b = block_of_[order_[i]];
+      if (b != block_of_[order_[j]]) return Scalar(0);
+      const int start = blockStart(b);
+      return hessian_[hessian_block_[b] + (i - start) + static_cast<long>(j - start) * (block_end_[b] - start)];
+    }
     return i >= j ? hessian_[packedColumn(j) + (i - j)] : hessian_[packedColumn(i) + (j - i)];
   }
   Scalar& inverse(int p, int r) const { return hinv_[p + static_cast<long>(r) * n_]; }
 
   // ---- products
-  void multiplyByBlocks(const Scalar* v, Scalar* out);
-  void multiplyByHessian(const Scalar* x, Scalar* hx, Scalar* magnitude);
+  void multiplyByBlocks(const Scalar* v, Scalar* out, bool inverse = true);
+  void multiplyByHessian(const Scalar* x, Scalar* hx);
+  Scalar hessianMagnitude(int i, const Scalar* x) const;  // (|H||x|)_i
   Scalar rowDot(int k, const Scalar* v) const;
   Scalar rowMagnitude(int k, const Scalar* v) const;  // Σ_j |a_kj v_j|
-  Scalar rowMaxAbs(int k) const;                      // ‖a_k‖∞
   void rowAxpy(int k, Scalar weight, Scalar* out) const;
   void rowMagnitudeAxpy(int k, Scalar weight, Scalar* out) const;  // out += weight·|a_k|
   void rowsTimes(const Scalar* v, Scalar* out) const;
@@ -144,6 +150,7 @@ class QpCore {
   Scalar *la_, *ua_, *row_norm_, *row_value_, *row_unc_, *row_mult_;
   // Indices.
   int *order_, *block_end_, *position_, *block_of_, *next_twin_, *ws_constraint_, *group_;
+  int* hessian_block_;  ///< per block: offset of its dense H block (hessian_in_blocks)
   // Signs.
   signed char *has_earlier_twin_, *ws_sign_, *active_, *warm_, *aside_;
 
@@ -207,6 +214,7 @@ QpCore<Scalar>::QpCore(QpState<Scalar>& state, const QpSettings<Scalar>& setting
   next_twin_ = indices + at.indexVector(kNextTwin);
   ws_constraint_ = indices + at.indexVector(kWorkingConstraint);
   group_ = indices + at.indexVector(kBlockGroup);
+  hessian_block_ = indices + at.indexVector(kHessianBlock);
   has_earlier_twin_ = signs + at.twinSigns();
   ws_sign_ = signs + at.workingSigns();
   active_ = signs + at.activeSigns();
@@ -240,6 +248,29 @@ QpStatus QpCore<Scalar>::setHessian(const Eigen::MatrixBase<DerivedH>& hessian) 
     for (int i = j; i < n_; ++i) hessian_[packedColumn(j) + (i - j)] = h(order_[i], order_[j]);
   }
   findTwins();
+  // The distinct blocks dense when they fit: then Hx runs the same kernel
+  // as H⁻¹v (the planner's three equal axis blocks take a ninth of n²).
+  long dense = 0;
+  for (int b = 0; b < state_.num_blocks; ++b) {
+    const long size = block_end_[b] - blockStart(b);
+    if (!has_earlier_twin_[b]) dense += size * size;
+  }
+  state_.hessian_in_blocks = dense <= packedSymmetricSize(n_);
+  if (state_.hessian_in_blocks) {
+    long offset = 0;
+    for (int b = 0; b < state_.num_blocks; ++b) {
+      if (has_earlier_twin_[b]) continue;
+      const int start = blockStart(b);
+      const int size = block_end_[b] - start;
+      for (int member = b; member >= 0; member = next_twin_[member]) hessian_block_[member] = static_cast<int>(offset);
+      for (int jj = 0; jj < size; ++jj) {
+        for (int ii = 0; ii < size; ++ii) {
+          hessian_[offset + ii + static_cast<long>(jj) * size] = h(order_[start + ii], order_[start + jj]);
+        }
+      }
+      offset += static_cast<long>(size) * size;
+    }
+  }
   // H⁻¹ in block order, in place: L (Cholesky), then L⁻¹, then L⁻ᵀL⁻¹.
   for (int j = 0; j < n_; ++j) {
     for (int i = j; i < n_; ++i) h(i, j) = hessianEntry(i, j);
@@ -358,25 +389,26 @@ void QpCore<Scalar>::findTwins() {
 
 // ---------------------------------------------------------------- products
 
-// out = H⁻¹v, block by block when H has more than one block; the blocks of a
-// group of twins (findTwins), equal in H and so in H⁻¹, are multiplied
-// together, three at a time. Trailing zeros of v (of each block's part of v)
-// are skipped: an obstacle row at sample i touches only the inputs before i,
-// the first i of each axis. out must not alias v, gathered_ or product_.
+// out = Mv for M = H⁻¹ (inverse) or M = H stored in blocks, block by block
+// when H has more than one block; the blocks of a group of twins
+// (findTwins), equal in H and so in H⁻¹, are multiplied together, three at a
+// time. Trailing zeros of v (of each block's part of v) are skipped: an
+// obstacle row at sample i touches only the inputs before i, the first i of
+// each axis. out must not alias v, gathered_ or product_.
 template <typename Scalar>
-void QpCore<Scalar>::multiplyByBlocks(const Scalar* v, Scalar* out) {
+void QpCore<Scalar>::multiplyByBlocks(const Scalar* v, Scalar* out, bool inverse) {
   auto support = [](const Scalar* values, int length) {
     while (length > 0 && values[length - 1] == Scalar(0)) --length;
     return length;
   };
-  const MatrixMap inv(hinv_, n_, n_);
-  if (state_.num_blocks == 1) {  // one block: the order is the identity
+  using BlockView = Eigen::Map<const MatrixX, 0, Eigen::OuterStride<>>;
+  if (inverse && state_.num_blocks == 1) {  // one block: the order is the identity
     const int used = support(v, n_);
     VectorMap result(out, n_);
     if (used == 0) {
       result.setZero();  // Eigen is not given empty products (see the tests' UBSan note)
     } else {
-      result.noalias() = inv.leftCols(used) * ConstVectorMap(v, used);
+      result.noalias() = MatrixMap(hinv_, n_, n_).leftCols(used) * ConstVectorMap(v, used);
     }
     return;
   }
@@ -385,11 +417,14 @@ void QpCore<Scalar>::multiplyByBlocks(const Scalar* v, Scalar* out) {
     if (has_earlier_twin_[b]) continue;  // done with the first of its group
     const int start = blockStart(b);
     const int size = block_end_[b] - start;
+    const Scalar* shared = inverse ? hinv_ + static_cast<long>(start) * n_ + start : hessian_ + hessian_block_[b];
+    const Eigen::Index stride = inverse ? n_ : size;
     if (size == 1) {
-      product_[start] = inverse(start, start) * gathered_[start];
+      for (int member = b; member >= 0; member = next_twin_[member]) {
+        product_[block_end_[member] - 1] = shared[0] * gathered_[block_end_[member] - 1];
+      }
       continue;
     }
-    const Scalar* shared = hinv_ + static_cast<long>(start) * n_ + start;
     // The group's blocks, up to three at a time, against the first one's block.
     for (int member = b; member >= 0;) {
       const Scalar* rhs[3];
@@ -407,12 +442,13 @@ void QpCore<Scalar>::multiplyByBlocks(const Scalar* v, Scalar* out) {
         if (used == 0) {
           segment.setZero();
         } else {
-          segment.noalias() = inv.block(start, start, size, used) * ConstVectorMap(rhs[0], used);
+          segment.noalias() = BlockView(shared, size, used, Eigen::OuterStride<>(stride)) *
+                              ConstVectorMap(rhs[0], used);
         }
       } else if (count == 2) {
-        sharedBlockProduct<2>(shared, n_, size, used, rhs, result);
+        sharedBlockProduct<2>(shared, stride, size, used, rhs, result);
       } else {
-        sharedBlockProduct<3>(shared, n_, size, used, rhs, result);
+        sharedBlockProduct<3>(shared, stride, size, used, rhs, result);
       }
     }
   }
@@ -424,39 +460,59 @@ void QpCore<Scalar>::multiplyByInverse(const Scalar* v, Scalar* out) {
   multiplyByBlocks(v, out);
 }
 
-// hx = Hx and magnitude = |H||x| (entry-wise), from the packed lower
-// triangle, block by block. hx and magnitude must not alias x, gathered_ or
-// product_.
+// hx = Hx: by multiplyByBlocks when H is stored in blocks; otherwise from
+// the packed lower triangle, block by block; the blocks of a
+// group of twins share their columns, read once for the whole group. Column
+// j of a block gives the entries below the diagonal (an update) and, by
+// symmetry, row j (a sum, kept in four partial sums that vectorise). hx must
+// not alias x, gathered_ or product_.
 template <typename Scalar>
-void QpCore<Scalar>::multiplyByHessian(const Scalar* x, Scalar* hx, Scalar* magnitude) {
+void QpCore<Scalar>::multiplyByHessian(const Scalar* x, Scalar* hx) {
+  if (state_.hessian_in_blocks) {
+    multiplyByBlocks(x, hx, false);
+    return;
+  }
   for (int p = 0; p < n_; ++p) {
     gathered_[p] = x[order_[p]];
     product_[p] = Scalar(0);
-    candidate_[p] = Scalar(0);
   }
-  candidate_of_ = -1;
   for (int b = 0; b < state_.num_blocks; ++b) {
-    const int end = block_end_[b];
-    for (int j = blockStart(b); j < end; ++j) {
-      const Scalar* column = hessian_ + packedColumn(j);  // H(j … n−1, j)
-      const Scalar xj = gathered_[j];
-      Scalar sum = column[0] * xj;
-      Scalar size = std::abs(sum);
-      for (int i = j + 1; i < end; ++i) {
-        const Scalar hij = column[i - j];
-        sum += hij * gathered_[i];
-        size += std::abs(hij * gathered_[i]);
-        product_[i] += hij * xj;
-        candidate_[i] += std::abs(hij * xj);
+    if (has_earlier_twin_[b]) continue;
+    const int start = blockStart(b);
+    const int size = block_end_[b] - start;
+    for (int member = b; member >= 0; member = next_twin_[member]) {
+      const Scalar* v = gathered_ + (block_end_[member] - size);
+      Scalar* out = product_ + (block_end_[member] - size);
+      for (int j = 0; j < size; ++j) {
+        const Scalar* column = hessian_ + packedColumn(start + j) - j;  // column[i] = H(i, j)
+        const Scalar vj = v[j];
+        Scalar partial[4] = {column[j] * vj, Scalar(0), Scalar(0), Scalar(0)};
+        int i = j + 1;
+        for (; i + 4 <= size; i += 4) {
+          for (int k = 0; k < 4; ++k) {
+            partial[k] += column[i + k] * v[i + k];
+            out[i + k] += column[i + k] * vj;
+          }
+        }
+        for (; i < size; ++i) {
+          partial[0] += column[i] * v[i];
+          out[i] += column[i] * vj;
+        }
+        out[j] += (partial[0] + partial[1]) + (partial[2] + partial[3]);
       }
-      product_[j] += sum;
-      candidate_[j] += size;
     }
   }
-  for (int p = 0; p < n_; ++p) {
-    hx[order_[p]] = product_[p];
-    magnitude[order_[p]] = candidate_[p];
-  }
+  for (int p = 0; p < n_; ++p) hx[order_[p]] = product_[p];
+}
+
+// (|H||x|)_i for one variable i: its row of H over its block.
+template <typename Scalar>
+Scalar QpCore<Scalar>::hessianMagnitude(int i, const Scalar* x) const {
+  const int b = block_of_[i];
+  const int pi = position_[i];
+  Scalar sum = Scalar(0);
+  for (int p = blockStart(b); p < block_end_[b]; ++p) sum += std::abs(hessianEntry(pi, p) * x[order_[p]]);
+  return sum;
 }
 
 template <typename Scalar>
@@ -474,14 +530,6 @@ Scalar QpCore<Scalar>::rowMagnitude(int k, const Scalar* v) const {
   Scalar sum = Scalar(0);
   for (int j = 0; j < n_; ++j) sum += std::abs(row[j * rows_.col_stride] * v[j]);
   return sum;
-}
-
-template <typename Scalar>
-Scalar QpCore<Scalar>::rowMaxAbs(int k) const {
-  const Scalar* row = rows_.data + k * rows_.row_stride;
-  Scalar largest = Scalar(0);
-  for (int j = 0; j < n_; ++j) largest = std::max(largest, std::abs(row[j * rows_.col_stride]));
-  return largest;
 }
 
 template <typename Scalar>
@@ -1000,35 +1048,44 @@ void QpCore<Scalar>::setMultipliers() {
     return b;
   };
   for (int b = 0; b < blocks; ++b) group_[b] = b;
-  auto first_block = [&](int c) {
-    if (c < n_) return block_of_[c];
-    const Scalar* row = rows_.data + (c - n_) * rows_.row_stride;
+  // Per member: ‖N‖∞ in column_, the first block it touches in direction_
+  // (−1: none), its blocks joined into one group.
+  for (int i = 0; i < q; ++i) {
+    const int c = ws_constraint_[i];
     int first = -1;
-    for (int j = 0; j < n_; ++j) {
-      if (row[j * rows_.col_stride] == Scalar(0)) continue;
-      const int b = root(block_of_[j]);
-      if (first < 0) {
-        first = b;
-      } else if (b != first) {
-        group_[b] = first;
+    Scalar height = Scalar(1);
+    if (c < n_) {
+      first = block_of_[c];
+    } else {
+      height = Scalar(0);
+      const Scalar* row = rows_.data + (c - n_) * rows_.row_stride;
+      for (int j = 0; j < n_; ++j) {
+        const Scalar a = std::abs(row[j * rows_.col_stride]);
+        if (a == Scalar(0)) continue;
+        height = std::max(height, a);
+        const int b = root(block_of_[j]);
+        if (first < 0) {
+          first = b;
+        } else if (b != root(first)) {
+          group_[b] = root(first);
+        }
       }
     }
-    return first;
-  };
-  for (int i = 0; i < q; ++i) first_block(ws_constraint_[i]);
+    column_[i] = height;
+    direction_[i] = Scalar(first);
+  }
   Scalar* largest = scratch_b_;  // per group
   std::fill(largest, largest + blocks, Scalar(0));
-  auto height = [&](int c) { return c < n_ ? Scalar(1) : rowMaxAbs(c - n_); };
   for (int i = 0; i < q; ++i) {
-    const int b = first_block(ws_constraint_[i]);
-    if (b >= 0) largest[root(b)] = std::max(largest[root(b)], std::abs(lambda_star_[i]) * height(ws_constraint_[i]));
+    if (direction_[i] < Scalar(0)) continue;
+    Scalar& level = largest[root(static_cast<int>(direction_[i]))];
+    level = std::max(level, std::abs(lambda_star_[i]) * column_[i]);
   }
   const Scalar rounding = Scalar(n_) * std::numeric_limits<Scalar>::epsilon();
   for (int i = 0; i < q; ++i) {
-    const int c = ws_constraint_[i];
-    const int b = first_block(c);
-    const Scalar level = b >= 0 ? rounding * largest[root(b)] : Scalar(0);
-    if (std::abs(lambda_star_[i]) * height(c) <= level) lambda_star_[i] = Scalar(0);
+    if (direction_[i] < Scalar(0)) continue;
+    const Scalar level = rounding * largest[root(static_cast<int>(direction_[i]))];
+    if (std::abs(lambda_star_[i]) * column_[i] <= level) lambda_star_[i] = Scalar(0);
   }
   std::fill(bound_mult_, bound_mult_ + n_, Scalar(0));
   std::fill(row_mult_, row_mult_ + max_m_, Scalar(0));
@@ -1054,7 +1111,12 @@ Scalar QpCore<Scalar>::verify(bool may_refine) {
     const int q = ldl_.size();
     Scalar* r = scratch_a_;
     Scalar* size = scratch_b_;
-    multiplyByHessian(x_, r, size);
+    multiplyByHessian(x_, r);
+    // |Hx| ≤ |H||x| entry by entry: the tests are made against |Hx| first
+    // (kept in candidate_), and an entry that fails is measured again with
+    // the exact magnitude.
+    candidate_of_ = -1;
+    for (int i = 0; i < n_; ++i) size[i] = candidate_[i] = std::abs(r[i]);
     info_.objective = Scalar(0.5) * ConstVectorMap(x_, n_).dot(ConstVectorMap(r, n_)) +
                       ConstVectorMap(f_, n_).dot(ConstVectorMap(x_, n_));
     for (int i = 0; i < n_; ++i) {
@@ -1070,6 +1132,9 @@ Scalar QpCore<Scalar>::verify(bool may_refine) {
     // componentwise backward error); a wrong-signed multiplier against the
     // entries its normal touches.
     const Scalar dual_tol = settings_.dual_tolerance;
+    for (int i = 0; i < n_; ++i) {
+      if (std::abs(r[i]) > dual_tol * size[i]) size[i] += hessianMagnitude(i, x_) - candidate_[i];
+    }
     Scalar worst = Scalar(0);
     for (int i = 0; i < n_; ++i) worst = std::max(worst, ratio(std::abs(r[i]), dual_tol * size[i]));
     info_.dual_residual = ConstVectorMap(r, n_).cwiseAbs().maxCoeff();

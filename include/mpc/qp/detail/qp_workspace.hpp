@@ -16,12 +16,13 @@ namespace mpc::detail {
 /// Element counts of the workspace of a solver with n variables and room
 /// for m general rows. With s = sizeof(Scalar), the workspace takes
 ///
-///   s · (n² + n(n+1)/2 + n(n−1)/2 + 17n + 6m)  +  4 · 7n  +  (5n + 3m)  bytes:
+///   s · (n² + n(n+1)/2 + n(n−1)/2 + 17n + 6m)  +  4 · 8n  +  (5n + 3m)  bytes:
 ///
-/// H⁻¹ (n², variables grouped by block); H, packed lower triangle, same
-/// order; the working set's Gram factor, strictly lower part packed (at
+/// H⁻¹ (n², variables grouped by block); H in the same order, its distinct
+/// diagonal blocks dense when they fit in n(n+1)/2 scalars, else its packed
+/// lower triangle; the working set's Gram factor, strictly lower part packed (at
 /// most n constraints are ever independent); 17 vectors of n and 6 of m;
-/// seven index vectors of n; five sign vectors (n or n + m each).
+/// eight index vectors of n; five sign vectors (n or n + m each).
 struct QpWorkspaceSize {
   long scalars;
   long indices;
@@ -46,7 +47,7 @@ enum QpRowVector : long {
 /// The index vectors (n each), in order.
 enum QpIndexVector : long {
   kOrder, kBlockEnd, kPosition, kBlockOf, kNextTwin, kWorkingConstraint, kBlockGroup,
-  kIndexVectorCount
+  kHessianBlock, kIndexVectorCount
 };
 
 /// Offsets into the workspace (in elements of each part).
@@ -87,6 +88,7 @@ struct QpState {
   int ldl_size = 0;    ///< q, the working set's size
   Scalar ldl_pending = Scalar(0);
   bool hessian_ready = false;
+  bool hessian_in_blocks = false;  ///< H stored as dense distinct blocks, not packed
   bool warm_pending = false;
   QpInfo<Scalar> info;
 };
