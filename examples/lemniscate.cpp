@@ -44,6 +44,7 @@ struct Options {
   std::string out = "out/";
   std::string plant = "linear";
   std::string policy = "every-collision";
+  std::string record_qp;  ///< --record-qp FILE
   int horizon = 20;
   unsigned seed = 1;
   double margin = std::numeric_limits<double>::quiet_NaN();  ///< NaN: the planner's default
@@ -347,6 +348,8 @@ int main(int argc, char** argv) {
               << mpc::PlannerConfig<double>{}.activation_margin << ")";
   app.add_option("--margin", o.margin, margin_help.str())->check(non_negative)->default_str("");
   app.add_flag("--no-plots", o.no_plots, "Write CSV and JSON only; do not run gnuplot");
+  app.add_option("--record-qp", o.record_qp,
+                 "Append every step's hard QP, with its solution, to this .qpseq file");
   app.add_option("--plot-script", o.plot_script, "gnuplot script that draws the figures");
   CLI11_PARSE(app, argc, argv);
 
@@ -358,6 +361,7 @@ int main(int argc, char** argv) {
                                                      : mpc::ObstacleRowPolicy::EveryCollision;
   run_options.seed = o.seed;
   if (app.count("--margin") > 0) run_options.activation_margin = o.margin;
+  run_options.record_qp = o.record_qp;
 
   const fs::path dir(o.out);
   std::error_code ec;

@@ -1,6 +1,8 @@
 #include "qpseq.hpp"
 
 #include <cerrno>
+#include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
@@ -130,6 +132,43 @@ QpSequence readQpSequence(const std::string& path) {
   }
   if (open) return fail("file ends inside a problem");
   return seq;
+}
+
+namespace {
+
+void writeRecord(std::ostream& out, const char* key, const double* values, Eigen::Index count) {
+  out << key;
+  char buffer[32];
+  for (Eigen::Index i = 0; i < count; ++i) {
+    const double v = values[i];
+    if (std::isinf(v)) {
+      out << (v > 0 ? " inf" : " -inf");
+    } else {
+      std::snprintf(buffer, sizeof buffer, " %.17g", v);
+      out << buffer;
+    }
+  }
+  out << '\n';
+}
+
+}  // namespace
+
+void writeQpProblem(std::ostream& out, const QpProblem& p) {
+  const Eigen::Index n = p.H.rows();
+  const Eigen::Index m = p.A.rows();
+  out << "problem " << p.index << " n " << n << " m " << m << '\n';
+  const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> h = p.H, a = p.A;
+  writeRecord(out, "H", h.data(), h.size());
+  writeRecord(out, "f", p.f.data(), n);
+  if (p.c != 0.0) writeRecord(out, "c", &p.c, 1);
+  writeRecord(out, "A", a.data(), a.size());
+  writeRecord(out, "lA", p.lA.data(), m);
+  writeRecord(out, "uA", p.uA.data(), m);
+  writeRecord(out, "lb", p.lb.data(), n);
+  writeRecord(out, "ub", p.ub.data(), n);
+  if (p.x) writeRecord(out, "x", p.x->data(), n);
+  if (p.objective) writeRecord(out, "objective", &*p.objective, 1);
+  out << "end\n";
 }
 
 }  // namespace mpc::sim

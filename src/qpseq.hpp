@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 
 #include <optional>
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -31,5 +32,9 @@ struct QpSequence {
 
 /// Reads a `.qpseq` file. Never throws on malformed input: it reports it.
 QpSequence readQpSequence(const std::string& path);
+
+/// Appends `p` as problem p.index to a `.qpseq` stream whose header
+/// ("qpseq 1") is already written; numbers round-trip (%.17g, inf, -inf).
+void writeQpProblem(std::ostream& out, const QpProblem& p);
 
 }  // namespace mpc::sim

@@ -65,6 +65,9 @@ struct RunOptions {
   std::optional<double> activation_margin;  ///< overrides the planner default
   unsigned seed = 1;                        ///< measurement noise
   RigidBodyPlantSettings rigid_body;        ///< for PlantKind::RigidBody
+  /// Non-empty: append every step's hard QP that the planner solved
+  /// (no fallback), with its solution, to this `.qpseq` file.
+  std::string record_qp;
 };
 
 /// Horizons compiled into the harness.

@@ -3,6 +3,7 @@
 // run-time N.
 #pragma once
 
+#include "qpseq.hpp"
 #include "scenario.hpp"
 
 #include <mpc/attitude_thrust_map.hpp>
@@ -10,6 +11,8 @@
 #include <mpc/trajectory.hpp>
 
 #include <algorithm>
+#include <fstream>
+#include <string>
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -65,6 +68,23 @@ RunResult runWithHorizon(const Scenario& scenario, const RunOptions& options,
     }
   }
 
+  std::ofstream record;
+  int recorded = 0;
+  if (!options.record_qp.empty()) {
+    // Problems are numbered by their place in the file.
+    std::ifstream existing(options.record_qp);
+    for (std::string line; std::getline(existing, line);) {
+      if (line.rfind("problem ", 0) == 0) ++recorded;
+    }
+    record.open(options.record_qp, std::ios::app);
+    if (!record) {
+      run.error = "cannot write " + options.record_qp;
+      return run;
+    }
+    if (record.tellp() == 0) record << "qpseq 1\n";
+    record << "# " << scenario.name << ", N = " << N << ", the hard QP of every step without fallback\n";
+  }
+
   Eigen::Matrix<double, 3, N> reference;
   for (int k = 0; k < scenario.steps; ++k) {
     const double t = k * h;
@@ -82,6 +102,20 @@ RunResult runWithHorizon(const Scenario& scenario, const RunOptions& options,
     rec.reference = reference.col(0);
     rec.status = planner->step(rec.measured, reference);
     const auto& result = planner->result();
+    if (record.is_open() && result.fallback == Fallback::None) {
+      const QpView<double> qp = planner->lastQp();
+      QpProblem p;
+      p.index = recorded++;
+      p.H = qp.hessian;
+      p.f = qp.gradient;
+      p.A = qp.rows;
+      p.lA = qp.row_lower;
+      p.uA = qp.row_upper;
+      p.lb = qp.lower;
+      p.ub = qp.upper;
+      p.x = Eigen::Map<const Eigen::VectorXd>(result.planned_inputs.data(), 3 * N);
+      writeQpProblem(record, p);
+    }
     rec.command = result.command;
     rec.fed = result.smoothing.fed_state;
     rec.aps_error = result.smoothing.error;

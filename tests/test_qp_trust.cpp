@@ -335,9 +335,10 @@ TEST_CASE("QP trust: the fuzz corpus and every fuzzing find replay cleanly", "[q
 
 TEST_CASE("QP trust: the workspace fits a flight controller", "[qp][trust][memory]") {
   static_assert(sizeof(mpc::QpSolver<float, 60, 60>) <= 40 * 1024, "float 60x60 within 40 KiB");
-  CHECK(mpc::QpSolver<float>::workspaceBytes(60, 60) == 4 * 8580 + 1920 + 480);
-  // s·(n² + n(n+1)/2 + n(n−1)/2 + 17n + 6m) + 4·8n + (5n + 3m) bytes.
-  CHECK(mpc::QpSolver<double>::workspaceBytes(60, 60) == 8 * 8580 + 1920 + 480);
+  CHECK(mpc::QpSolver<float>::workspaceBytes(60, 60) == 4 * (8580 + 720) + 1920 + 480 + 12);
+  // s·(n² + n(n+1)/2 + n(n−1)/2 + 17n + 6m + kn) + 4·8n + (5n + 3m + k) bytes,
+  // k = min(m, 12).
+  CHECK(mpc::QpSolver<double>::workspaceBytes(60, 60) == 8 * (8580 + 720) + 1920 + 480 + 12);
   // Copies are plain and independent (the test of qp random checks answers).
   mpc::QpSolver<float, 4, 2> a;
   a.setHessian(Eigen::Matrix4f::Identity());

@@ -11,6 +11,8 @@
 
 #include "qp_oracle.hpp"
 
+#include <Eigen/Cholesky>
+
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -237,7 +239,24 @@ std::string solveAndJudge(Solver& solver, const Case& c) {
     }
     if (status == mpc::QpStatus::Infeasible) {
       // A point that meets every test with a hundredfold margin contradicts it.
-      if (can_enumerate && enumeration(true).feasible) return std::string(which) + ": Infeasible, but the enumeration found the optimum";
+      // ... unless that optimum is beyond what the working precision resolves:
+      // coordinates past 1/(n·ε) times the data's own magnitude (finite
+      // bounds, sides over their rows, the unconstrained minimiser), where
+      // a ray that cancels to rounding is as good as exact.
+      if (can_enumerate && enumeration(true).feasible) {
+        const qporacle::VectorR x0 = p.H.ldlt().solve(-p.f);
+        qporacle::Real data = std::max<qporacle::Real>(1, x0.cwiseAbs().maxCoeff());
+        for (int c = 0; c < p.n() + p.m(); ++c) {
+          const qporacle::Real height = p.normal(c).cwiseAbs().maxCoeff();
+          for (qporacle::Real side : {p.lower(c), p.upper(c)}) {
+            if (std::isfinite(static_cast<double>(side)) && height > 0) data = std::max(data, std::abs(side) / height);
+          }
+        }
+        const qporacle::Real reach = data / (p.n() * eps);
+        if (strict.x.cwiseAbs().maxCoeff() <= reach) {
+          return std::string(which) + ": Infeasible, but the enumeration found the optimum";
+        }
+      }
     }
     return std::string();
   };

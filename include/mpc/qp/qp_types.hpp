@@ -42,8 +42,12 @@ enum class QpStatus {
   /// settings.inaccurate_ratio: an answer to use with care (e.g. in a fallback).
   Inaccurate,
   /// A dual ray proves that no point meets the constraints: multipliers
-  /// μ ≥ 0 on constraint sides g_iᵀx ≤ h_i (g = ±N, h = ±side) with
-  /// −Σμ_i h_i > τp·Σμ_i(‖N_i‖₂ + |N_i|ᵀ|x|) + |Σμ_i g_i|ᵀ|x|.
+  /// μ ≥ 0 on constraint sides g_iᵀx ≤ h_i (g = ±N, h = ±side) whose
+  /// combination e = Σμ_i g_i, bounded over the box lb ≤ x ≤ ub, still
+  /// contradicts its sides: −Σμ_i h_i > τp·Σμ_i(‖N_i‖₂ + |N_i|ᵀ|x|) +
+  /// max over the box of (−eᵀx), where entries of e within τd of
+  /// Σμ_i|N_i| count as zero (rounding) and any other entry on a variable
+  /// unbounded in that direction proves nothing.
   Infeasible,
   IterationLimit,       ///< settings.max_iterations active-set changes without an answer
   RebuildLimit,         ///< settings.max_rebuilds factor rebuilds did not restore accuracy

@@ -129,6 +129,7 @@ class QpCore {
     if (++degenerate_steps_ > n_ + m_) smallest_index_rule_ = true;
   }
   static Scalar ratio(Scalar measured, Scalar allowance) {
+    if (measured != measured) return std::numeric_limits<Scalar>::max();  // NaN fails
     if (!(measured > Scalar(0))) return Scalar(0);
     const Scalar r = measured / allowance;
     return r < std::numeric_limits<Scalar>::max() ? r : std::numeric_limits<Scalar>::max();
@@ -152,7 +153,9 @@ class QpCore {
   int *order_, *block_end_, *position_, *block_of_, *next_twin_, *ws_constraint_, *group_;
   int* hessian_block_;  ///< per block: offset of its dense H block (hessian_in_blocks)
   // Signs.
-  signed char *has_earlier_twin_, *ws_sign_, *active_, *warm_, *aside_;
+  signed char *has_earlier_twin_, *ws_sign_, *active_, *warm_, *aside_, *have_direction_;
+  Scalar* directions_cache_;  ///< H⁻¹a_k for k < cached_, valid where have_direction_
+  int cached_ = 0;
 
   // Per solve.
   RowsAccess<Scalar> rows_;
@@ -220,6 +223,9 @@ QpCore<Scalar>::QpCore(QpState<Scalar>& state, const QpSettings<Scalar>& setting
   active_ = signs + at.activeSigns();
   warm_ = signs + at.warmSigns();
   aside_ = signs + at.asideSigns();
+  have_direction_ = signs + at.directionSigns();
+  directions_cache_ = scalars + at.directions;
+  cached_ = static_cast<int>(at.cached);
 }
 
 // ---------------------------------------------------------------- set-up
@@ -660,6 +666,17 @@ QpStatus QpCore<Scalar>::solve(int m, RowsAccess<Scalar> rows, const Scalar* dir
 template <typename Scalar>
 const Scalar* QpCore<Scalar>::candidateDirection(int c) {
   if (c >= n_ && directions_ != nullptr) return directions_ + (c - n_) * direction_stride_;
+  if (c >= n_ && c - n_ < cached_) {
+    const int k = c - n_;
+    Scalar* d = directions_cache_ + static_cast<long>(k) * n_;
+    if (!have_direction_[k]) {
+      std::fill(scratch_b_, scratch_b_ + n_, Scalar(0));
+      rowAxpy(k, Scalar(1), scratch_b_);
+      multiplyByBlocks(scratch_b_, d);
+      have_direction_[k] = 1;
+    }
+    return d;
+  }
   if (candidate_of_ == c) return candidate_;
   if (c < n_) {
     std::fill(candidate_, candidate_ + n_, Scalar(0));
@@ -766,8 +783,8 @@ QpStatus QpCore<Scalar>::rebuild() {
 
 // x = x₀ − H⁻¹ Σ λ*_i s_i N_i: the primal point of the current multipliers.
 // Bounds use their columns of H⁻¹ (non-zero on their own block), rows their
-// directions when the caller gave them; otherwise the rows' part is one
-// product with H⁻¹.
+// directions when the caller gave them or they are cached; the other rows'
+// part is one product with H⁻¹.
 template <typename Scalar>
 void QpCore<Scalar>::primalFromMultipliers() {
   const int q = ldl_.size();
@@ -782,6 +799,8 @@ void QpCore<Scalar>::primalFromMultipliers() {
       for (int p = blockStart(b); p < block_end_[b]; ++p) x_[order_[p]] -= weight * inverse(p, column);
     } else if (directions_ != nullptr) {
       VectorMap(x_, n_) -= weight * ConstVectorMap(directions_ + (c - n_) * direction_stride_, n_);
+    } else if (c - n_ < cached_ && have_direction_[c - n_]) {
+      VectorMap(x_, n_) -= weight * ConstVectorMap(directions_cache_ + static_cast<long>(c - n_) * n_, n_);
     } else {
       if (!rows_need_product) std::fill(scratch_a_, scratch_a_ + n_, Scalar(0));
       rows_need_product = true;
@@ -888,6 +907,7 @@ QpStatus QpCore<Scalar>::iterate() {
   smallest_index_rule_ = false;
   std::fill(active_, active_ + n_ + max_m_, static_cast<signed char>(0));
   std::fill(aside_, aside_ + n_ + max_m_, static_cast<signed char>(0));
+  std::fill(have_direction_, have_direction_ + cached_, static_cast<signed char>(0));
 
   if (state_.warm_pending) {
     state_.warm_pending = false;

@@ -16,12 +16,15 @@ namespace mpc::detail {
 /// Element counts of the workspace of a solver with n variables and room
 /// for m general rows. With s = sizeof(Scalar), the workspace takes
 ///
-///   s · (n² + n(n+1)/2 + n(n−1)/2 + 17n + 6m)  +  4 · 8n  +  (5n + 3m)  bytes:
+///   s · (n² + n(n+1)/2 + n(n−1)/2 + 17n + 6m + kn)  +  4 · 8n  +  (5n + 3m + k)  bytes,
+///
+/// k = min(m, 12) cached row directions:
 ///
 /// H⁻¹ (n², variables grouped by block); H in the same order, its distinct
 /// diagonal blocks dense when they fit in n(n+1)/2 scalars, else its packed
 /// lower triangle; the working set's Gram factor, strictly lower part packed (at
 /// most n constraints are ever independent); 17 vectors of n and 6 of m;
+/// H⁻¹a of the first k rows, formed when they first enter in a solve;
 /// eight index vectors of n; five sign vectors (n or n + m each).
 struct QpWorkspaceSize {
   long scalars;
@@ -50,31 +53,40 @@ enum QpIndexVector : long {
   kHessianBlock, kIndexVectorCount
 };
 
+/// Rows whose H⁻¹a a solve keeps once formed (the first ones of the
+/// problem): enough for the planner's obstacle rows, small against n².
+constexpr long kCachedDirections = 12;
+
 /// Offsets into the workspace (in elements of each part).
 struct QpLayout {
   long n, m;
-  long hinv, hessian, ldl, vectors, row_vectors, scalars;
+  long cached;  ///< min(m, kCachedDirections)
+  long hinv, hessian, ldl, vectors, row_vectors, directions, scalars;
   constexpr explicit QpLayout(long num_vars, long max_rows)
       : n(num_vars),
         m(max_rows),
+        cached(max_rows < kCachedDirections ? max_rows : kCachedDirections),
         hinv(0),
         hessian(num_vars * num_vars),
         ldl(hessian + packedSymmetricSize(num_vars)),
         vectors(ldl + packedLowerSize(num_vars)),
         row_vectors(vectors + kVectorCount * num_vars),
-        scalars(row_vectors + kRowVectorCount * max_rows) {}
+        directions(row_vectors + kRowVectorCount * max_rows),
+        scalars(directions + cached * num_vars) {}
   constexpr long vector(QpVector k) const { return vectors + k * n; }
   constexpr long rowVector(QpRowVector k) const { return row_vectors + k * m; }
   constexpr long indexVector(QpIndexVector k) const { return k * n; }
   // Signs: has-earlier-twin (n), working-set sides (n), then the active
-  // set, the warm start and the set-aside flags (n + m each).
+  // set, the warm start and the set-aside flags (n + m each), then which
+  // cached directions are formed (cached).
   constexpr long twinSigns() const { return 0; }
   constexpr long workingSigns() const { return n; }
   constexpr long activeSigns() const { return 2 * n; }
   constexpr long warmSigns() const { return 3 * n + m; }
   constexpr long asideSigns() const { return 4 * n + 2 * m; }
+  constexpr long directionSigns() const { return 5 * n + 3 * m; }
   constexpr QpWorkspaceSize size() const {
-    return {scalars, kIndexVectorCount * n, 5 * n + 3 * m};
+    return {scalars, kIndexVectorCount * n, 5 * n + 3 * m + cached};
   }
 };
 
