@@ -11,8 +11,6 @@
 
 #include "qp_oracle.hpp"
 
-#include <Eigen/Cholesky>
-
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -239,23 +237,21 @@ std::string solveAndJudge(Solver& solver, const Case& c) {
     }
     if (status == mpc::QpStatus::Infeasible) {
       // A point that meets every test with a hundredfold margin contradicts it.
-      // ... unless that optimum is beyond what the working precision resolves:
-      // coordinates past 1/(n·ε) times the data's own magnitude (finite
-      // bounds, sides over their rows, the unconstrained minimiser), where
-      // a ray that cancels to rounding is as good as exact.
+      // ... unless it exists only thanks to the normals' last digits: the
+      // solver's ray treats normals within τd as equal (QpStatus), so the
+      // optimum counts only where a τd-relative change of the normals moves
+      // no constraint by more than 100 times its side-scaled tolerance.
       if (can_enumerate && enumeration(true).feasible) {
-        const qporacle::VectorR x0 = p.H.ldlt().solve(-p.f);
-        qporacle::Real data = std::max<qporacle::Real>(1, x0.cwiseAbs().maxCoeff());
-        for (int c = 0; c < p.n() + p.m(); ++c) {
-          const qporacle::Real height = p.normal(c).cwiseAbs().maxCoeff();
-          for (qporacle::Real side : {p.lower(c), p.upper(c)}) {
-            if (std::isfinite(static_cast<double>(side)) && height > 0) data = std::max(data, std::abs(side) / height);
+        bool robust = true;
+        for (int c = 0; c < p.n() + p.m() && robust; ++c) {
+          const qporacle::VectorR nc = p.normal(c);
+          qporacle::Real side = 0;
+          for (qporacle::Real v : {p.lower(c), p.upper(c)}) {
+            if (std::isfinite(static_cast<double>(v))) side = std::max(side, std::abs(v));
           }
+          robust = td * nc.cwiseAbs().dot(strict.x.cwiseAbs()) <= 100 * tp * (nc.norm() + side);
         }
-        const qporacle::Real reach = data / (p.n() * eps);
-        if (strict.x.cwiseAbs().maxCoeff() <= reach) {
-          return std::string(which) + ": Infeasible, but the enumeration found the optimum";
-        }
+        if (robust) return std::string(which) + ": Infeasible, but the enumeration found the optimum";
       }
     }
     return std::string();

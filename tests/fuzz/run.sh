@@ -2,7 +2,9 @@
 # Builds the libFuzzer target of the QP solver (clang, ASan + UBSan) and runs
 # it for SECONDS (default 60) from the committed seed corpus.
 #
-#   bash tests/fuzz/run.sh [SECONDS]      # CI: 60 s; a long run: 1800
+#   bash tests/fuzz/run.sh [SECONDS]      # a long run: 1800
+#   MPC_FUZZ_SEED=1 bash tests/fuzz/run.sh 60   # CI: a fixed seed, so a run
+#                                               # repeats what was checked
 #
 # A failing input lands in build/fuzz/artifacts/; copy it into
 # tests/fuzz/regressions/, where the test "QP trust: the fuzz corpus ..."
@@ -11,6 +13,8 @@ set -euo pipefail
 
 cd "$(dirname "${BASH_SOURCE[0]}")/../.."
 seconds=${1:-60}
+seed_option=()
+if [ -n "${MPC_FUZZ_SEED:-}" ]; then seed_option=(-seed="$MPC_FUZZ_SEED"); fi
 cxx=${MPC_FUZZ_CXX:-clang++}
 
 if ! command -v "$cxx" >/dev/null 2>&1; then
@@ -33,7 +37,7 @@ echo "fuzz: building fuzz_qp"
 
 echo "fuzz: running fuzz_qp for $seconds s"
 set +e
-"$out/fuzz_qp" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=4096 -print_final_stats=1 \
+"$out/fuzz_qp" "${seed_option[@]}" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=4096 -print_final_stats=1 \
   -artifact_prefix="$out/artifacts/" "$out/corpus" tests/fuzz/corpus >"$out/log.txt" 2>&1
 status=$?
 set -e
