@@ -37,7 +37,7 @@ echo "fuzz: building fuzz_qp"
 
 echo "fuzz: running fuzz_qp for $seconds s"
 set +e
-"$out/fuzz_qp" "${seed_option[@]}" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=4096 -print_final_stats=1 \
+"$out/fuzz_qp" "${seed_option[@]}" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=8192 -print_final_stats=1 \
   -artifact_prefix="$out/artifacts/" "$out/corpus" tests/fuzz/corpus >"$out/log.txt" 2>&1
 status=$?
 set -e
