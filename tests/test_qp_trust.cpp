@@ -335,10 +335,12 @@ TEST_CASE("QP trust: the fuzz corpus and every fuzzing find replay cleanly", "[q
 
 TEST_CASE("QP trust: the workspace fits a flight controller", "[qp][trust][memory]") {
   static_assert(sizeof(mpc::QpSolver<float, 60, 60>) <= 40 * 1024, "float 60x60 within 40 KiB");
-  CHECK(mpc::QpSolver<float>::workspaceBytes(60, 60) == 4 * (8580 + 720) + 1920 + 480 + 12);
-  // s·(n² + n(n+1)/2 + n(n−1)/2 + 17n + 6m + kn) + 4·8n + (5n + 3m + k) bytes,
-  // k = min(m, 12).
-  CHECK(mpc::QpSolver<double>::workspaceBytes(60, 60) == 8 * (8580 + 720) + 1920 + 480 + 12);
+  CHECK(mpc::QpSolver<float>::workspaceBytes(60, 60) == 4 * (8580 + 720) + 2160 + 480 + 12);
+  // s·(n² + n(n+1)/2 + n(n−1)/2 + 17n + 6m + kn) + 4·9n + (5n + 3m + k) bytes,
+  // k = min(m, 12); with blocks of at most b < n, 2nb replaces n² + n(n+1)/2.
+  CHECK(mpc::QpSolver<double>::workspaceBytes(60, 60) == 8 * (8580 + 720) + 2160 + 480 + 12);
+  CHECK(mpc::QpSolver<float>::workspaceBytes(61, 40, 20) ==
+        4 * (2 * 61 * 20 + 61 * 60 / 2 + 17 * 61 + 6 * 40 + 12 * 61) + 4 * 9 * 61 + 5 * 61 + 120 + 12);
   // Copies are plain and independent (the test of qp random checks answers).
   mpc::QpSolver<float, 4, 2> a;
   a.setHessian(Eigen::Matrix4f::Identity());
@@ -347,4 +349,43 @@ TEST_CASE("QP trust: the workspace fits a flight controller", "[qp][trust][memor
   Eigen::Vector4f f(1, 2, 3, 4), lb = Eigen::Vector4f::Constant(-10), ub = Eigen::Vector4f::Constant(10);
   REQUIRE(b.solve(f, lb, ub) == QpStatus::Optimal);
   CHECK(b.solution().isApprox(-f));
+}
+
+TEST_CASE("QP trust: a solver for small blocks solves them in place and grows once for a larger one",
+          "[qp][trust][memory]") {
+  // H = blockdiag(B, B, 3) up to a permutation of the variables: blocks of 2.
+  Eigen::Matrix<double, 5, 5> h = Eigen::Matrix<double, 5, 5>::Zero();
+  h(0, 0) = h(2, 2) = 4.0;
+  h(1, 1) = h(3, 3) = 2.0;
+  h(0, 2) = h(2, 0) = h(1, 3) = h(3, 1) = 1.0;
+  h(4, 4) = 3.0;
+  const Eigen::Matrix<double, 5, 1> f(1.0, -2.0, 0.5, 3.0, -1.0);
+  const Eigen::Matrix<double, 5, 1> lb = Eigen::Matrix<double, 5, 1>::Constant(-0.3);
+  const Eigen::Matrix<double, 5, 1> ub = Eigen::Matrix<double, 5, 1>::Constant(0.4);
+  const Eigen::Matrix<double, 1, 5> a(1.0, 1.0, 1.0, 1.0, 1.0);
+  const Eigen::Matrix<double, 1, 1> la(0.2), ua(0.2);
+  const auto solveBoth = [&](const Eigen::Matrix<double, 5, 5>& hessian, int expected_block) {
+    mpc::QpSolver<double, 5, 1, 2> small;
+    mpc::QpSolver<double> any(5, 1);
+    REQUIRE(small.setHessian(hessian) == QpStatus::Optimal);
+    REQUIRE(any.setHessian(hessian) == QpStatus::Optimal);
+    CHECK(small.maxBlock() == expected_block);
+    REQUIRE(small.solve(f, lb, ub, a, la, ua) == QpStatus::Optimal);
+    REQUIRE(any.solve(f, lb, ub, a, la, ua) == QpStatus::Optimal);
+    CHECK((small.solution() - any.solution()).cwiseAbs().maxCoeff() <= 1e-12);
+    // A copy of a grown solver owns its own workspace.
+    mpc::QpSolver<double, 5, 1, 2> copy = small;
+    small.setHessian(2.0 * hessian);
+    REQUIRE(copy.solve(f, lb, ub, a, la, ua) == QpStatus::Optimal);
+    CHECK((copy.solution() - any.solution()).cwiseAbs().maxCoeff() <= 1e-12);
+  };
+  solveBoth(h, 2);
+  Eigen::Matrix<double, 5, 5> dense = h;
+  dense(0, 4) = dense(4, 0) = 0.5;  // joins a 2-block and the singleton: a block of 3
+  solveBoth(dense, 5);
+  // The entries of a nullary expression are read in place.
+  mpc::QpSolver<double, 5, 1, 2> lazy;
+  const auto entry = [&h](Eigen::Index i, Eigen::Index j) { return h(i, j); };
+  REQUIRE(lazy.setHessian(Eigen::Matrix<double, 5, 5>::NullaryExpr(5, 5, entry)) == QpStatus::Optimal);
+  CHECK(lazy.maxBlock() == 2);
 }

@@ -10,6 +10,7 @@
 
 #include <Eigen/Core>
 
+#include <optional>
 #include <type_traits>
 
 namespace mpc {
@@ -63,26 +64,35 @@ namespace mpc {
 /// Σ (block size)² instead; blocks that are equal (the same weights on every
 /// axis) share one H⁻¹ block, read once for all of them.
 ///
-/// Memory: one workspace of workspaceBytes(n, m) bytes (formula at
+/// Memory: one workspace of workspaceBytes(n, m, b) bytes (formula at
 /// detail::QpWorkspaceSize), inside the object when the sizes are template
 /// constants and it takes at most 128 KiB, else allocated once by the
-/// constructor. After construction nothing allocates and nothing throws;
-/// copies are plain copies of that workspace.
+/// constructor. A solver made for blocks of at most b variables (MaxBlock <
+/// n: H is block diagonal up to a reordering, as the MPC's per-axis H is)
+/// holds H and H⁻¹ in 2nb scalars instead of about 1.5n²; given an H with a
+/// larger block, setHessian() allocates a workspace for any H, once. Apart
+/// from that, nothing allocates after construction and nothing throws;
+/// copies are plain copies of the workspace.
 ///
 /// \tparam Scalar    float or double.
 /// \tparam NumVars   number of variables n, or Eigen::Dynamic.
 /// \tparam MaxRows   capacity for general rows m, or Eigen::Dynamic.
-template <typename Scalar = double, int NumVars = Eigen::Dynamic, int MaxRows = Eigen::Dynamic>
+/// \tparam MaxBlock  largest diagonal block of H held without allocating
+///                   (NumVars or Eigen::Dynamic: any H).
+template <typename Scalar = double, int NumVars = Eigen::Dynamic, int MaxRows = Eigen::Dynamic,
+          int MaxBlock = NumVars>
 class QpSolver {
   static constexpr bool fixed_sizes = NumVars != Eigen::Dynamic && MaxRows != Eigen::Dynamic;
+  static constexpr int block_capacity = MaxBlock == Eigen::Dynamic ? NumVars : MaxBlock;
 
  public:
   /// Capacity of the constraint numbering: n bounds then MaxRows rows.
   static constexpr int max_constraints = fixed_sizes ? NumVars + MaxRows : Eigen::Dynamic;
 
-  /// Workspace bytes of a solver with n variables and room for m rows.
-  static constexpr long workspaceBytes(long n, long m) {
-    return detail::QpLayout(n, m).size().bytes(static_cast<long>(sizeof(Scalar)));
+  /// Workspace bytes of a solver with n variables, room for m rows and
+  /// diagonal blocks of H of at most b variables (b = n, the default: any H).
+  static constexpr long workspaceBytes(long n, long m, long b = 0) {
+    return detail::QpLayout(n, m, b).size().bytes(static_cast<long>(sizeof(Scalar)));
   }
 
   using VectorView = Eigen::Map<const Eigen::Matrix<Scalar, Eigen::Dynamic, 1>>;  ///< results
@@ -98,11 +108,12 @@ class QpSolver {
 
   QpSettings<Scalar> settings;  ///< read by every solve; change freely between solves
 
-  /// Factors H (Cholesky, once) and stores H⁻¹. Returns Optimal on success,
-  /// InvalidInput for a wrong size, NaN/Inf or an asymmetric H, and
-  /// NotPositiveDefinite when H is not positive definite or its condition
-  /// number exceeds settings.max_condition. Until it succeeds, solve()
-  /// returns InvalidInput.
+  /// Factors H (Cholesky, once, block by block) and stores H⁻¹. H may be any
+  /// expression, a nullary one included: its entries are read in place.
+  /// Returns Optimal on success, InvalidInput for a wrong size, NaN/Inf or an
+  /// asymmetric H, and NotPositiveDefinite when H is not positive definite or
+  /// its condition number exceeds settings.max_condition. Until it succeeds,
+  /// solve() returns InvalidInput.
   template <typename DerivedH>
   QpStatus setHessian(const Eigen::MatrixBase<DerivedH>& hessian);
 
@@ -159,18 +170,20 @@ class QpSolver {
   QpStatus multiplyByHessianInverse(const Eigen::MatrixBase<DerivedV>& v,
                                     const Eigen::MatrixBase<DerivedOut>& out);
 
+  /// Largest diagonal block the workspace holds (MaxBlock, or n once grown).
+  int maxBlock() const { return detail::QpLayout(state_.n, state_.max_m, state_.max_block).block; }
   VectorView solution() const { return scalars(detail::kX, numVars()); }  ///< x of the last solve
   VectorView boundMultipliers() const {  ///< y_bounds (n)
     return scalars(detail::kBoundMultipliers, numVars());
   }
   /// y_rows: maxRows() entries, the last solve's m first, zero beyond.
   VectorView rowMultipliers() const {
-    return VectorView(workspace_.scalar + layout().rowVector(detail::kRowMultipliers), maxRows());
+    return VectorView(scalarData() + layout().rowVector(detail::kRowMultipliers), maxRows());
   }
   /// Side of every constraint, n bounds then maxRows() rows; rows beyond the
   /// last solve's m are Inactive.
   ActiveSetView activeSet() const {
-    return ActiveSetView(workspace_.sign + layout().activeSigns(), numVars() + maxRows());
+    return ActiveSetView(signData() + layout().activeSigns(), numVars() + maxRows());
   }
   QpSide side(int constraint) const { return static_cast<QpSide>(activeSet()(constraint)); }
   const QpInfo<Scalar>& info() const { return state_.info; }
@@ -180,23 +193,31 @@ class QpSolver {
   int numRows() const { return state_.m; }  ///< m of the last solve
 
  private:
-  static constexpr long fixed_bytes = fixed_sizes ? workspaceBytes(NumVars, MaxRows) : 0;
+  static constexpr long fixed_bytes =
+      fixed_sizes ? workspaceBytes(NumVars, MaxRows, block_capacity) : 0;
   static constexpr bool inline_workspace = fixed_sizes && fixed_bytes <= 128 * 1024;
   static constexpr detail::QpWorkspaceSize fixed_size =
-      detail::QpLayout(fixed_sizes ? NumVars : 0, fixed_sizes ? MaxRows : 0).size();
+      detail::QpLayout(fixed_sizes ? NumVars : 0, fixed_sizes ? MaxRows : 0,
+                       fixed_sizes ? block_capacity : 0)
+          .size();
   using Workspace =
       std::conditional_t<inline_workspace,
                          detail::InlineWorkspace<Scalar, fixed_size.scalars, fixed_size.indices,
                                                  fixed_size.signs>,
                          detail::HeapWorkspace<Scalar>>;
 
-  detail::QpLayout layout() const { return detail::QpLayout(state_.n, state_.max_m); }
+  detail::QpLayout layout() const { return detail::QpCore<Scalar>::layoutOf(state_); }
+  // The workspace in use: the grown one once setHessian() needed it.
+  Scalar* scalarData() { return grown_ ? grown_->scalar : workspace_.scalar; }
+  const Scalar* scalarData() const { return grown_ ? grown_->scalar : workspace_.scalar; }
+  signed char* signData() { return grown_ ? grown_->sign : workspace_.sign; }
+  const signed char* signData() const { return grown_ ? grown_->sign : workspace_.sign; }
   VectorView scalars(detail::QpVector slot, int size) const {
-    return VectorView(workspace_.scalar + layout().vector(slot), size);
+    return VectorView(scalarData() + layout().vector(slot), size);
   }
   detail::QpCore<Scalar> core() {
-    return detail::QpCore<Scalar>(state_, settings, workspace_.scalar, workspace_.index,
-                                  workspace_.sign);
+    return detail::QpCore<Scalar>(state_, settings, scalarData(),
+                                  grown_ ? grown_->index : workspace_.index, signData());
   }
   template <typename DerivedA>
   static detail::RowsAccess<Scalar> rowsOf(const Eigen::MatrixBase<DerivedA>& A);
@@ -209,6 +230,7 @@ class QpSolver {
 
   detail::QpState<Scalar> state_;
   Workspace workspace_;
+  std::optional<detail::HeapWorkspace<Scalar>> grown_;  ///< for blocks above MaxBlock
 };
 
 }  // namespace mpc

@@ -48,6 +48,9 @@ class QpCore {
 
   QpCore(QpState<Scalar>& state, const QpSettings<Scalar>& settings, Scalar* scalars, int* indices,
          signed char* signs);
+  static QpLayout layoutOf(const QpState<Scalar>& state) {
+    return QpLayout(state.n, state.max_m, state.max_block);
+  }
 
   template <typename DerivedH>
   QpStatus setHessian(const Eigen::MatrixBase<DerivedH>& hessian);
@@ -72,8 +75,11 @@ class QpCore {
 
  private:
   // ---- set-up
-  void findBlocks(const MatrixMap& h);
-  void findTwins();
+  template <typename Entry>
+  void findBlocks(const Entry& h);
+  template <typename Entry>
+  void findTwins(const Entry& h);
+  bool invertBlock(int b, Scalar& norm_h, Scalar& norm_hinv);
   int blockStart(int b) const { return b == 0 ? 0 : block_end_[b - 1]; }
   long packedColumn(int j) const { return static_cast<long>(j) * n_ - static_cast<long>(j) * (j - 1) / 2; }
   Scalar hessianEntry(int i, int j) const {  // block order, either triangle
@@ -85,7 +91,17 @@ class QpCore {
     }
     return i >= j ? hessian_[packedColumn(j) + (i - j)] : hessian_[packedColumn(i) + (j - i)];
   }
-  Scalar& inverse(int p, int r) const { return hinv_[p + static_cast<long>(r) * n_]; }
+  /// Column of H⁻¹ at block-order position r, over r's block: entry p of
+  /// that block is column[p − blockStart].
+  const Scalar* inverseColumn(int r) const {
+    const int b = block_of_[order_[r]];
+    const int start = blockStart(b);
+    return hinv_ + inverse_block_[b] + static_cast<long>(r - start) * (block_end_[b] - start);
+  }
+  Scalar inverse(int p, int r) const {  // block-order positions, any two
+    const int b = block_of_[order_[r]];
+    return block_of_[order_[p]] == b ? inverseColumn(r)[p - blockStart(b)] : Scalar(0);
+  }
 
   // ---- products
   void multiplyByBlocks(const Scalar* v, Scalar* out, bool inverse = true);
@@ -152,6 +168,7 @@ class QpCore {
   // Indices.
   int *order_, *block_end_, *position_, *block_of_, *next_twin_, *ws_constraint_, *group_;
   int* hessian_block_;  ///< per block: offset of its dense H block (hessian_in_blocks)
+  int* inverse_block_;  ///< per block: offset of its dense H⁻¹ block
   // Signs.
   signed char *has_earlier_twin_, *ws_sign_, *active_, *warm_, *aside_, *have_direction_;
   Scalar* directions_cache_;  ///< H⁻¹a_k for k < cached_, valid where have_direction_
@@ -179,14 +196,12 @@ QpCore<Scalar>::QpCore(QpState<Scalar>& state, const QpSettings<Scalar>& setting
     : state_(state),
       settings_(settings),
       info_(state.info),
-      ldl_(scalars + QpLayout(state.n, state.max_m).ldl,
-           scalars + QpLayout(state.n, state.max_m).vector(kPivots),
-           scalars + QpLayout(state.n, state.max_m).vector(kFactorWork), state.ldl_size,
-           state.ldl_pending),
+      ldl_(scalars + layoutOf(state).ldl, scalars + layoutOf(state).vector(kPivots),
+           scalars + layoutOf(state).vector(kFactorWork), state.ldl_size, state.ldl_pending),
       n_(state.n),
       max_m_(state.max_m),
       m_(state.m) {
-  const QpLayout at(n_, max_m_);
+  const QpLayout at = layoutOf(state);
   hinv_ = scalars + at.hinv;
   hessian_ = scalars + at.hessian;
   f_ = scalars + at.vector(kF);
@@ -218,6 +233,7 @@ QpCore<Scalar>::QpCore(QpState<Scalar>& state, const QpSettings<Scalar>& setting
   ws_constraint_ = indices + at.indexVector(kWorkingConstraint);
   group_ = indices + at.indexVector(kBlockGroup);
   hessian_block_ = indices + at.indexVector(kHessianBlock);
+  inverse_block_ = indices + at.indexVector(kInverseBlock);
   has_earlier_twin_ = signs + at.twinSigns();
   ws_sign_ = signs + at.workingSigns();
   active_ = signs + at.activeSigns();
@@ -234,101 +250,126 @@ template <typename Scalar>
 template <typename DerivedH>
 QpStatus QpCore<Scalar>::setHessian(const Eigen::MatrixBase<DerivedH>& hessian) {
   state_.hessian_ready = false;
+  state_.largest_block = 0;
   if (hessian.rows() != n_ || hessian.cols() != n_) return QpStatus::InvalidInput;
-  // H in the variables' order first, in the space H⁻¹ takes afterwards.
-  MatrixMap h(hinv_, n_, n_);
-  h = hessian;
-  if (!allFiniteSum(h)) return QpStatus::InvalidInput;
-  const Scalar scale = h.cwiseAbs().maxCoeff();
-  const Scalar asymmetry = (h - h.transpose()).cwiseAbs().maxCoeff();
-  if (asymmetry > std::sqrt(std::numeric_limits<Scalar>::epsilon()) * scale) {
-    return QpStatus::InvalidInput;
+  // Entries are read where they are (a nullary expression costs no storage);
+  // the lower triangle is the matrix, the upper one only checks symmetry.
+  const Eigen::internal::evaluator<DerivedH> given(hessian.derived());
+  Scalar scale = Scalar(0);
+  for (int j = 0; j < n_; ++j) {
+    for (int i = 0; i < n_; ++i) {
+      const Scalar v = given.coeff(i, j);
+      if (!std::isfinite(v)) return QpStatus::InvalidInput;
+      scale = std::max(scale, std::abs(v));
+    }
+  }
+  const Scalar allowed = std::sqrt(std::numeric_limits<Scalar>::epsilon()) * scale;
+  for (int j = 0; j < n_; ++j) {
+    for (int i = j + 1; i < n_; ++i) {
+      if (std::abs(given.coeff(i, j) - given.coeff(j, i)) > allowed) return QpStatus::InvalidInput;
+    }
   }
   if (!(scale > Scalar(0))) return QpStatus::NotPositiveDefinite;
-  // The lower triangle is the matrix; the upper one becomes its mirror.
-  for (int j = 1; j < n_; ++j) {
-    for (int i = 0; i < j; ++i) h(i, j) = h(j, i);
-  }
+  const auto h = [&given](int i, int j) { return i >= j ? given.coeff(i, j) : given.coeff(j, i); };
   findBlocks(h);
-  for (int j = 0; j < n_; ++j) {
-    for (int i = j; i < n_; ++i) hessian_[packedColumn(j) + (i - j)] = h(order_[i], order_[j]);
-  }
-  findTwins();
-  // The distinct blocks dense when they fit: then Hx runs the same kernel
-  // as H⁻¹v (the planner's three equal axis blocks take a ninth of n²).
+  findTwins(h);
   long dense = 0;
   for (int b = 0; b < state_.num_blocks; ++b) {
-    const long size = block_end_[b] - blockStart(b);
-    if (!has_earlier_twin_[b]) dense += size * size;
+    const int size = block_end_[b] - blockStart(b);
+    state_.largest_block = std::max(state_.largest_block, size);
+    if (!has_earlier_twin_[b]) dense += static_cast<long>(size) * size;
   }
-  state_.hessian_in_blocks = dense <= packedSymmetricSize(n_);
-  if (state_.hessian_in_blocks) {
-    long offset = 0;
-    for (int b = 0; b < state_.num_blocks; ++b) {
-      if (has_earlier_twin_[b]) continue;
-      const int start = blockStart(b);
-      const int size = block_end_[b] - start;
-      for (int member = b; member >= 0; member = next_twin_[member]) hessian_block_[member] = static_cast<int>(offset);
+  // The owner gives a layout with larger blocks and calls again.
+  if (state_.largest_block > layoutOf(state_).block) return QpStatus::InvalidInput;
+  // The distinct blocks dense when they fit: then Hx runs the same kernel
+  // as H⁻¹v (the planner's three equal axis blocks take a ninth of n²).
+  state_.hessian_in_blocks = dense <= layoutOf(state_).hessianCapacity();
+  long offset = 0;
+  for (int b = 0; b < state_.num_blocks; ++b) {
+    if (has_earlier_twin_[b]) continue;
+    const int start = blockStart(b);
+    const int size = block_end_[b] - start;
+    for (int member = b; member >= 0; member = next_twin_[member]) {
+      hessian_block_[member] = static_cast<int>(offset);
+      inverse_block_[member] = static_cast<int>(offset);
+    }
+    if (state_.hessian_in_blocks) {
       for (int jj = 0; jj < size; ++jj) {
         for (int ii = 0; ii < size; ++ii) {
           hessian_[offset + ii + static_cast<long>(jj) * size] = h(order_[start + ii], order_[start + jj]);
         }
       }
-      offset += static_cast<long>(size) * size;
+    }
+    offset += static_cast<long>(size) * size;
+  }
+  if (!state_.hessian_in_blocks) {
+    for (int j = 0; j < n_; ++j) {
+      for (int i = j; i < n_; ++i) hessian_[packedColumn(j) + (i - j)] = h(order_[i], order_[j]);
     }
   }
-  // H⁻¹ in block order, in place: L (Cholesky), then L⁻¹, then L⁻ᵀL⁻¹.
-  for (int j = 0; j < n_; ++j) {
-    for (int i = j; i < n_; ++i) h(i, j) = hessianEntry(i, j);
+  // 1-norm condition number ‖H‖₁‖H⁻¹‖₁, block by block: beyond the limit, a
+  // Cholesky that "succeeded" on a singular matrix would give answers with
+  // no valid digits.
+  Scalar norm_h = Scalar(0);
+  Scalar norm_hinv = Scalar(0);
+  for (int b = 0; b < state_.num_blocks; ++b) {
+    if (!has_earlier_twin_[b] && !invertBlock(b, norm_h, norm_hinv)) {
+      return QpStatus::NotPositiveDefinite;
+    }
   }
-  for (int j = 0; j < n_; ++j) {
-    Scalar d = h(j, j);
-    for (int k = 0; k < j; ++k) d -= h(j, k) * h(j, k);
-    if (!(d > Scalar(0)) || !std::isfinite(d)) return QpStatus::NotPositiveDefinite;
+  if (!(norm_h * norm_hinv <= settings_.max_condition)) return QpStatus::NotPositiveDefinite;
+  state_.hessian_ready = true;
+  return QpStatus::Optimal;
+}
+
+// H⁻¹ of block b in its own storage, in place: L (Cholesky), then L⁻¹, then
+// L⁻ᵀL⁻¹. Raises the running 1-norms of H and H⁻¹ by the block's.
+template <typename Scalar>
+bool QpCore<Scalar>::invertBlock(int b, Scalar& norm_h, Scalar& norm_hinv) {
+  const int start = blockStart(b);
+  const int size = block_end_[b] - start;
+  MatrixMap l(hinv_ + inverse_block_[b], size, size);
+  for (int j = 0; j < size; ++j) {
+    Scalar column = Scalar(0);
+    for (int i = 0; i < size; ++i) column += std::abs(hessianEntry(start + i, start + j));
+    norm_h = std::max(norm_h, column);
+    for (int i = j; i < size; ++i) l(i, j) = hessianEntry(start + i, start + j);
+  }
+  for (int j = 0; j < size; ++j) {
+    Scalar d = l(j, j);
+    for (int k = 0; k < j; ++k) d -= l(j, k) * l(j, k);
+    if (!(d > Scalar(0)) || !std::isfinite(d)) return false;
     const Scalar l_jj = std::sqrt(d);
-    h(j, j) = l_jj;
-    for (int i = j + 1; i < n_; ++i) {
-      Scalar s = h(i, j);
-      for (int k = 0; k < j; ++k) s -= h(i, k) * h(j, k);
-      h(i, j) = s / l_jj;
+    l(j, j) = l_jj;
+    for (int i = j + 1; i < size; ++i) {
+      Scalar s = l(i, j);
+      for (int k = 0; k < j; ++k) s -= l(i, k) * l(j, k);
+      l(i, j) = s / l_jj;
     }
   }
   // L⁻¹ column by column: column j needs L's columns ≥ j only, still intact.
-  for (int j = 0; j < n_; ++j) {
-    h(j, j) = Scalar(1) / h(j, j);
-    for (int i = j + 1; i < n_; ++i) {
-      Scalar s = h(i, j) * h(j, j);
-      for (int k = j + 1; k < i; ++k) s += h(i, k) * h(k, j);
-      h(i, j) = -s / h(i, i);
+  for (int j = 0; j < size; ++j) {
+    l(j, j) = Scalar(1) / l(j, j);
+    for (int i = j + 1; i < size; ++i) {
+      Scalar s = l(i, j) * l(j, j);
+      for (int k = j + 1; k < i; ++k) s += l(i, k) * l(k, j);
+      l(i, j) = -s / l(i, i);
     }
   }
   // (L⁻ᵀL⁻¹)(i, j) = Σ_{k ≥ i} X(k, i)X(k, j) for i ≥ j reads rows ≥ i only:
   // row by row, ascending, with the diagonal last.
-  for (int i = 0; i < n_; ++i) {
+  for (int i = 0; i < size; ++i) {
     for (int j = 0; j <= i; ++j) {
       Scalar s = Scalar(0);
-      for (int k = i; k < n_; ++k) s += h(k, i) * h(k, j);
-      h(i, j) = s;
+      for (int k = i; k < size; ++k) s += l(k, i) * l(k, j);
+      l(i, j) = s;
     }
   }
-  for (int j = 1; j < n_; ++j) {
-    for (int i = 0; i < j; ++i) h(i, j) = h(j, i);
+  for (int j = 1; j < size; ++j) {
+    for (int i = 0; i < j; ++i) l(i, j) = l(j, i);
   }
-  // 1-norm condition number ‖H‖₁‖H⁻¹‖₁: beyond the limit, a Cholesky that
-  // "succeeded" on a singular matrix would give answers with no valid digits.
-  Scalar norm_h = Scalar(0);
-  Scalar norm_hinv = Scalar(0);
-  for (int j = 0; j < n_; ++j) {
-    Scalar column = Scalar(0);
-    for (int i = 0; i < n_; ++i) column += std::abs(hessianEntry(i, j));
-    norm_h = std::max(norm_h, column);
-    norm_hinv = std::max(norm_hinv, h.col(j).cwiseAbs().sum());
-  }
-  if (!(norm_h * norm_hinv <= settings_.max_condition) || !allFiniteSum(h)) {
-    return QpStatus::NotPositiveDefinite;
-  }
-  state_.hessian_ready = true;
-  return QpStatus::Optimal;
+  for (int j = 0; j < size; ++j) norm_hinv = std::max(norm_hinv, l.col(j).cwiseAbs().sum());
+  return allFiniteSum(l);
 }
 
 // Variables joined by a non-zero of H, directly or through a chain, form a
@@ -336,7 +377,8 @@ QpStatus QpCore<Scalar>::setHessian(const Eigen::MatrixBase<DerivedH>& hessian) 
 // factor and its inverse keep the exact zeros between blocks). Found by a
 // breadth-first search over the sparsity pattern, with order_ as the queue.
 template <typename Scalar>
-void QpCore<Scalar>::findBlocks(const MatrixMap& h) {
+template <typename Entry>
+void QpCore<Scalar>::findBlocks(const Entry& h) {
   std::fill(block_of_, block_of_ + n_, -1);
   int filled = 0;
   int blocks = 0;
@@ -366,7 +408,8 @@ void QpCore<Scalar>::findBlocks(const MatrixMap& h) {
 // Each block is compared with the first block of every earlier group of its
 // size; singletons are left alone (nothing to share).
 template <typename Scalar>
-void QpCore<Scalar>::findTwins() {
+template <typename Entry>
+void QpCore<Scalar>::findTwins(const Entry& h) {
   const int blocks = state_.num_blocks;
   for (int b = 0; b < blocks; ++b) {
     next_twin_[b] = -1;
@@ -377,12 +420,11 @@ void QpCore<Scalar>::findTwins() {
     if (size < 2) continue;
     for (int lead = 0; lead < b && !has_earlier_twin_[b]; ++lead) {
       if (has_earlier_twin_[lead] || block_end_[lead] - blockStart(lead) != size) continue;
+      const int* a = order_ + blockStart(lead);
+      const int* c = order_ + blockStart(b);
       bool equal = true;
       for (int j = 0; j < size && equal; ++j) {
-        for (int i = j; i < size && equal; ++i) {
-          equal = hessianEntry(blockStart(lead) + i, blockStart(lead) + j) ==
-                  hessianEntry(blockStart(b) + i, blockStart(b) + j);
-        }
+        for (int i = j; i < size && equal; ++i) equal = h(a[i], a[j]) == h(c[i], c[j]);
       }
       if (!equal) continue;
       int last = lead;
@@ -423,8 +465,8 @@ void QpCore<Scalar>::multiplyByBlocks(const Scalar* v, Scalar* out, bool inverse
     if (has_earlier_twin_[b]) continue;  // done with the first of its group
     const int start = blockStart(b);
     const int size = block_end_[b] - start;
-    const Scalar* shared = inverse ? hinv_ + static_cast<long>(start) * n_ + start : hessian_ + hessian_block_[b];
-    const Eigen::Index stride = inverse ? n_ : size;
+    const Scalar* shared = inverse ? hinv_ + inverse_block_[b] : hessian_ + hessian_block_[b];
+    const Eigen::Index stride = size;
     if (size == 1) {
       for (int member = b; member >= 0; member = next_twin_[member]) {
         product_[block_end_[member] - 1] = shared[0] * gathered_[block_end_[member] - 1];
@@ -681,8 +723,9 @@ const Scalar* QpCore<Scalar>::candidateDirection(int c) {
   if (c < n_) {
     std::fill(candidate_, candidate_ + n_, Scalar(0));
     const int b = block_of_[c];
-    const int column = position_[c];
-    for (int p = blockStart(b); p < block_end_[b]; ++p) candidate_[order_[p]] = inverse(p, column);
+    const int start = blockStart(b);
+    const Scalar* column = inverseColumn(position_[c]);
+    for (int p = start; p < block_end_[b]; ++p) candidate_[order_[p]] = column[p - start];
   } else {
     std::fill(scratch_b_, scratch_b_ + n_, Scalar(0));
     rowAxpy(c - n_, Scalar(1), scratch_b_);
@@ -795,8 +838,9 @@ void QpCore<Scalar>::primalFromMultipliers() {
     const Scalar weight = lambda_star_[i] * Scalar(ws_sign_[i]);
     if (c < n_) {
       const int b = block_of_[c];
-      const int column = position_[c];
-      for (int p = blockStart(b); p < block_end_[b]; ++p) x_[order_[p]] -= weight * inverse(p, column);
+      const int start = blockStart(b);
+      const Scalar* column = inverseColumn(position_[c]);
+      for (int p = start; p < block_end_[b]; ++p) x_[order_[p]] -= weight * column[p - start];
     } else if (directions_ != nullptr) {
       VectorMap(x_, n_) -= weight * ConstVectorMap(directions_ + (c - n_) * direction_stride_, n_);
     } else if (c - n_ < cached_ && have_direction_[c - n_]) {

@@ -7,15 +7,15 @@
 
 namespace mpc {
 
-template <typename Scalar, int NumVars, int MaxRows>
-QpSolver<Scalar, NumVars, MaxRows>::QpSolver() : QpSolver(NumVars, MaxRows) {
+template <typename Scalar, int NumVars, int MaxRows, int MaxBlock>
+QpSolver<Scalar, NumVars, MaxRows, MaxBlock>::QpSolver() : QpSolver(NumVars, MaxRows) {
   static_assert(fixed_sizes,
                 "QpSolver(): give the sizes at run time when a template size is Dynamic");
 }
 
-template <typename Scalar, int NumVars, int MaxRows>
-QpSolver<Scalar, NumVars, MaxRows>::QpSolver(int num_vars, int max_rows)
-    : workspace_(detail::QpLayout(num_vars, max_rows).size()) {
+template <typename Scalar, int NumVars, int MaxRows, int MaxBlock>
+QpSolver<Scalar, NumVars, MaxRows, MaxBlock>::QpSolver(int num_vars, int max_rows)
+    : workspace_(detail::QpLayout(num_vars, max_rows, block_capacity).size()) {
   eigen_assert(num_vars > 0 && max_rows >= 0 && "QpSolver: sizes must be positive");
   eigen_assert((NumVars == Eigen::Dynamic || NumVars == num_vars) &&
                "QpSolver: num_vars disagrees with the template");
@@ -23,18 +23,25 @@ QpSolver<Scalar, NumVars, MaxRows>::QpSolver(int num_vars, int max_rows)
                "QpSolver: max_rows disagrees with the template");
   state_.n = num_vars;
   state_.max_m = max_rows;
+  state_.max_block = block_capacity == Eigen::Dynamic ? num_vars : block_capacity;
 }
 
-template <typename Scalar, int NumVars, int MaxRows>
+template <typename Scalar, int NumVars, int MaxRows, int MaxBlock>
 template <typename DerivedH>
-QpStatus QpSolver<Scalar, NumVars, MaxRows>::setHessian(
+QpStatus QpSolver<Scalar, NumVars, MaxRows, MaxBlock>::setHessian(
     const Eigen::MatrixBase<DerivedH>& hessian) {
+  const QpStatus status = core().setHessian(hessian);
+  if (state_.largest_block <= maxBlock()) return status;
+  // A block beyond the workspace's: move to one for any H (set-up, once).
+  grown_.emplace(detail::QpLayout(numVars(), maxRows(), numVars()).size());
+  state_.max_block = numVars();
+  state_.warm_pending = false;
   return core().setHessian(hessian);
 }
 
-template <typename Scalar, int NumVars, int MaxRows>
+template <typename Scalar, int NumVars, int MaxRows, int MaxBlock>
 template <typename DerivedA>
-detail::RowsAccess<Scalar> QpSolver<Scalar, NumVars, MaxRows>::rowsOf(
+detail::RowsAccess<Scalar> QpSolver<Scalar, NumVars, MaxRows, MaxBlock>::rowsOf(
     const Eigen::MatrixBase<DerivedA>& A) {
   static_assert((DerivedA::Flags & Eigen::DirectAccessBit) != 0,
                 "QpSolver::solve reads A in place: pass a matrix, map, block or transpose of "
@@ -42,10 +49,10 @@ detail::RowsAccess<Scalar> QpSolver<Scalar, NumVars, MaxRows>::rowsOf(
   return {A.derived().data(), A.rowStride(), A.colStride()};
 }
 
-template <typename Scalar, int NumVars, int MaxRows>
+template <typename Scalar, int NumVars, int MaxRows, int MaxBlock>
 template <typename DerivedF, typename DerivedL, typename DerivedU, typename DerivedA,
           typename DerivedLA, typename DerivedUA>
-QpStatus QpSolver<Scalar, NumVars, MaxRows>::solveImpl(
+QpStatus QpSolver<Scalar, NumVars, MaxRows, MaxBlock>::solveImpl(
     const Eigen::MatrixBase<DerivedF>& f, const Eigen::MatrixBase<DerivedL>& lb,
     const Eigen::MatrixBase<DerivedU>& ub, const Eigen::MatrixBase<DerivedA>& A,
     const Eigen::MatrixBase<DerivedLA>& lA, const Eigen::MatrixBase<DerivedUA>& uA,
@@ -62,9 +69,9 @@ QpStatus QpSolver<Scalar, NumVars, MaxRows>::solveImpl(
   return solver.solve(static_cast<int>(m), rowsOf(A), directions, direction_stride);
 }
 
-template <typename Scalar, int NumVars, int MaxRows>
+template <typename Scalar, int NumVars, int MaxRows, int MaxBlock>
 template <typename DerivedF, typename DerivedL, typename DerivedU>
-QpStatus QpSolver<Scalar, NumVars, MaxRows>::solve(const Eigen::MatrixBase<DerivedF>& f,
+QpStatus QpSolver<Scalar, NumVars, MaxRows, MaxBlock>::solve(const Eigen::MatrixBase<DerivedF>& f,
                                                     const Eigen::MatrixBase<DerivedL>& lb,
                                                     const Eigen::MatrixBase<DerivedU>& ub) {
   const Eigen::Matrix<Scalar, 0, 1> none;
@@ -72,10 +79,10 @@ QpStatus QpSolver<Scalar, NumVars, MaxRows>::solve(const Eigen::MatrixBase<Deriv
   return solveImpl(f, lb, ub, no_rows, none, none, nullptr, 0, true);
 }
 
-template <typename Scalar, int NumVars, int MaxRows>
+template <typename Scalar, int NumVars, int MaxRows, int MaxBlock>
 template <typename DerivedF, typename DerivedL, typename DerivedU, typename DerivedA,
           typename DerivedLA, typename DerivedUA>
-QpStatus QpSolver<Scalar, NumVars, MaxRows>::solve(const Eigen::MatrixBase<DerivedF>& f,
+QpStatus QpSolver<Scalar, NumVars, MaxRows, MaxBlock>::solve(const Eigen::MatrixBase<DerivedF>& f,
                                                     const Eigen::MatrixBase<DerivedL>& lb,
                                                     const Eigen::MatrixBase<DerivedU>& ub,
                                                     const Eigen::MatrixBase<DerivedA>& A,
@@ -84,10 +91,10 @@ QpStatus QpSolver<Scalar, NumVars, MaxRows>::solve(const Eigen::MatrixBase<Deriv
   return solveImpl(f, lb, ub, A, lA, uA, nullptr, 0, true);
 }
 
-template <typename Scalar, int NumVars, int MaxRows>
+template <typename Scalar, int NumVars, int MaxRows, int MaxBlock>
 template <typename DerivedF, typename DerivedL, typename DerivedU, typename DerivedA,
           typename DerivedLA, typename DerivedUA, typename DerivedD>
-QpStatus QpSolver<Scalar, NumVars, MaxRows>::solveWithDirections(
+QpStatus QpSolver<Scalar, NumVars, MaxRows, MaxBlock>::solveWithDirections(
     const Eigen::MatrixBase<DerivedF>& f, const Eigen::MatrixBase<DerivedL>& lb,
     const Eigen::MatrixBase<DerivedU>& ub, const Eigen::MatrixBase<DerivedA>& A,
     const Eigen::MatrixBase<DerivedLA>& lA, const Eigen::MatrixBase<DerivedUA>& uA,
@@ -100,26 +107,26 @@ QpStatus QpSolver<Scalar, NumVars, MaxRows>::solveWithDirections(
                    row_directions.colStride(), ok);
 }
 
-template <typename Scalar, int NumVars, int MaxRows>
+template <typename Scalar, int NumVars, int MaxRows, int MaxBlock>
 template <typename DerivedS>
-QpStatus QpSolver<Scalar, NumVars, MaxRows>::setWarmStart(const Eigen::MatrixBase<DerivedS>& active) {
+QpStatus QpSolver<Scalar, NumVars, MaxRows, MaxBlock>::setWarmStart(const Eigen::MatrixBase<DerivedS>& active) {
   if (active.size() != numVars() + maxRows()) return QpStatus::InvalidInput;
-  signed char* warm = workspace_.sign + layout().warmSigns();
+  signed char* warm = signData() + layout().warmSigns();
   for (Eigen::Index c = 0; c < active.size(); ++c) warm[c] = static_cast<signed char>(active(c));
   state_.warm_pending = true;
   return QpStatus::Optimal;
 }
 
-template <typename Scalar, int NumVars, int MaxRows>
+template <typename Scalar, int NumVars, int MaxRows, int MaxBlock>
 template <typename DerivedV, typename DerivedOut>
-QpStatus QpSolver<Scalar, NumVars, MaxRows>::multiplyByHessianInverse(
+QpStatus QpSolver<Scalar, NumVars, MaxRows, MaxBlock>::multiplyByHessianInverse(
     const Eigen::MatrixBase<DerivedV>& v, const Eigen::MatrixBase<DerivedOut>& out_) {
   auto& out = const_cast<Eigen::MatrixBase<DerivedOut>&>(out_);  // Eigen's idiom for blocks
   if (!state_.hessian_ready || v.size() != numVars() || out.size() != numVars()) {
     return QpStatus::InvalidInput;
   }
-  Scalar* in = workspace_.scalar + layout().vector(detail::kScratchA);
-  Scalar* result = workspace_.scalar + layout().vector(detail::kScratchB);
+  Scalar* in = scalarData() + layout().vector(detail::kScratchA);
+  Scalar* result = scalarData() + layout().vector(detail::kScratchB);
   for (int i = 0; i < numVars(); ++i) in[i] = v(i);
   core().multiplyByInverse(in, result);
   for (int i = 0; i < numVars(); ++i) out(i) = result[i];

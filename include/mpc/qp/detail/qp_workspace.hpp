@@ -13,19 +13,22 @@
 
 namespace mpc::detail {
 
-/// Element counts of the workspace of a solver with n variables and room
-/// for m general rows. With s = sizeof(Scalar), the workspace takes
+/// Element counts of the workspace of a solver with n variables, room for
+/// m general rows and diagonal blocks of H of at most b variables (b = n: any
+/// H). With s = sizeof(Scalar), the workspace takes
 ///
-///   s · (n² + n(n+1)/2 + n(n−1)/2 + 17n + 6m + kn)  +  4 · 8n  +  (5n + 3m + k)  bytes,
+///   s · (2nb + n(n−1)/2 + 17n + 6m + kn)  +  4 · 9n  +  (5n + 3m + k)  bytes
 ///
+/// for b < n, and the same with 2nb replaced by n² + n(n+1)/2 for b = n;
 /// k = min(m, 12) cached row directions:
 ///
-/// H⁻¹ (n², variables grouped by block); H in the same order, its distinct
-/// diagonal blocks dense when they fit in n(n+1)/2 scalars, else its packed
-/// lower triangle; the working set's Gram factor, strictly lower part packed (at
-/// most n constraints are ever independent); 17 vectors of n and 6 of m;
-/// H⁻¹a of the first k rows, formed when they first enter in a solve;
-/// eight index vectors of n; five sign vectors (n or n + m each).
+/// H⁻¹, its distinct diagonal blocks dense (Σ size² ≤ nb, variables grouped by
+/// block); H in the same order, the same way, or for b = n its packed lower
+/// triangle when the dense blocks do not fit; the working set's Gram factor,
+/// strictly lower part packed (at most n constraints are ever independent);
+/// 17 vectors of n and 6 of m; H⁻¹a of the first k rows, formed when they
+/// first enter in a solve; nine index vectors of n; five sign vectors (n or
+/// n + m each).
 struct QpWorkspaceSize {
   long scalars;
   long indices;
@@ -50,7 +53,7 @@ enum QpRowVector : long {
 /// The index vectors (n each), in order.
 enum QpIndexVector : long {
   kOrder, kBlockEnd, kPosition, kBlockOf, kNextTwin, kWorkingConstraint, kBlockGroup,
-  kHessianBlock, kIndexVectorCount
+  kHessianBlock, kInverseBlock, kIndexVectorCount
 };
 
 /// Rows whose H⁻¹a a solve keeps once formed (the first ones of the
@@ -60,19 +63,26 @@ constexpr long kCachedDirections = 12;
 /// Offsets into the workspace (in elements of each part).
 struct QpLayout {
   long n, m;
+  long block;   ///< b: the largest diagonal block of H it holds, 1 … n
   long cached;  ///< min(m, kCachedDirections)
   long hinv, hessian, ldl, vectors, row_vectors, directions, scalars;
-  constexpr explicit QpLayout(long num_vars, long max_rows)
+  constexpr QpLayout(long num_vars, long max_rows, long max_block)
       : n(num_vars),
         m(max_rows),
+        block(max_block <= 0 || max_block > num_vars ? num_vars : max_block),
         cached(max_rows < kCachedDirections ? max_rows : kCachedDirections),
         hinv(0),
-        hessian(num_vars * num_vars),
-        ldl(hessian + packedSymmetricSize(num_vars)),
+        hessian(num_vars * block),
+        ldl(hessian + hessianCapacity()),
         vectors(ldl + packedLowerSize(num_vars)),
         row_vectors(vectors + kVectorCount * num_vars),
         directions(row_vectors + kRowVectorCount * max_rows),
         scalars(directions + cached * num_vars) {}
+  /// Scalars for H: its dense distinct blocks always fit for b < n; for
+  /// b = n, the packed triangle does.
+  constexpr long hessianCapacity() const {
+    return block < n ? n * block : packedSymmetricSize(n);
+  }
   constexpr long vector(QpVector k) const { return vectors + k * n; }
   constexpr long rowVector(QpRowVector k) const { return row_vectors + k * m; }
   constexpr long indexVector(QpIndexVector k) const { return k * n; }
@@ -96,6 +106,8 @@ struct QpState {
   int n = 0;
   int max_m = 0;
   int m = 0;           ///< rows of the last solve
+  int max_block = 0;   ///< b of the layout (QpLayout::block)
+  int largest_block = 0;  ///< of the last H given, which may exceed max_block
   int num_blocks = 1;  ///< diagonal blocks of H (variables grouped by block)
   int ldl_size = 0;    ///< q, the working set's size
   Scalar ldl_pending = Scalar(0);
