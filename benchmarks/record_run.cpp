@@ -19,7 +19,7 @@ RecordedRun recordWith(int obstacles, int steps) {
     planner->step(x, reference);
     const QpView<double> qp = planner->lastQp();
     if (k == 0) {
-      run.hessian = qp.hessian;
+      run.hessian = planner->hessian();
       run.lower = qp.lower;
       run.upper = qp.upper;
     }

@@ -11,6 +11,7 @@
 #include <mpc/trajectory.hpp>
 
 #include <algorithm>
+#include <chrono>
 #include <fstream>
 #include <string>
 #include <cmath>
@@ -33,7 +34,6 @@ RunResult runWithHorizon(const Scenario& scenario, const RunOptions& options,
   config.sampling_time = scenario.sampling_time;
   config.row_policy = options.policy;
   config.smoothing = smoothing;
-  config.measure_time = true;
   if (options.activation_margin) config.activation_margin = *options.activation_margin;
   // The planner is large for big N: keep it off the stack.
   auto planner = std::make_unique<Planner<N>>(config);
@@ -100,13 +100,15 @@ RunResult runWithHorizon(const Scenario& scenario, const RunOptions& options,
     }
     sampleHorizon(lemniscate, t, h, reference);
     rec.reference = reference.col(0);
+    const auto started = std::chrono::steady_clock::now();
     rec.status = planner->step(rec.measured, reference);
+    rec.solve_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - started).count();
     const auto& result = planner->result();
     if (record.is_open() && result.fallback == Fallback::None) {
       const QpView<double> qp = planner->lastQp();
       QpProblem p;
       p.index = recorded++;
-      p.H = qp.hessian;
+      p.H = planner->hessian();
       p.f = qp.gradient;
       p.A = qp.rows;
       p.lA = qp.row_lower;
@@ -125,7 +127,6 @@ RunResult runWithHorizon(const Scenario& scenario, const RunOptions& options,
     rec.obstacle_rows = result.num_rows;
     rec.qp_iterations = result.qp.iterations;
     rec.qp_solves = result.qp_solves;
-    rec.solve_us = result.solve_time_us;
     rec.fallback = result.fallback;
     rec.obstacle_distance = std::numeric_limits<double>::infinity();
     for (const auto& o : scenario.obstacles) {

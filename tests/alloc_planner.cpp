@@ -57,7 +57,6 @@ Coverage runPlanner() {
   const Scalar h = Scalar(0.2);
 
   mpc::PlannerConfig<Scalar> config;
-  config.measure_time = true;  // the clock is on the step path too
   auto planner = std::make_unique<PlannerType>(config);
   REQUIRE(planner->status() == mpc::PlannerStatus::Success);
   mpc::Obstacle<Scalar> paper;

@@ -361,7 +361,7 @@ TEST_CASE("planner: setWeightMatrices with the diagonal weights gives the same p
     s(i, i) = c.input_change_weight(i % 3);
   }
   REQUIRE(full->setWeightMatrices(q, r, s) == mpc::PlannerStatus::Success);
-  CHECK((MatrixX(full->cost().hessian) - MatrixX(diagonal->cost().hessian)).cwiseAbs().maxCoeff() <
+  CHECK((MatrixX(full->hessian()) - MatrixX(diagonal->hessian())).cwiseAbs().maxCoeff() <
         1e-12);
   for (auto* p : {diagonal.get(), full.get()}) {
     REQUIRE(p->setObstacles(std::vector<mpc::Obstacle<double>>{paperObstacle()}) ==

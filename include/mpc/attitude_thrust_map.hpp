@@ -108,7 +108,8 @@ struct AttitudeThrustMapSettings {
 
 /// Success when the settings are usable, InvalidSettings otherwise: every value finite,
 /// mass > 0, gravity > 0, 0 <= max_tilt < pi/2 (with a finite tangent),
-/// 0 <= min_thrust <= m g <= max_thrust with min_thrust < max_thrust, and
+/// 0 <= min_thrust <= m g <= max_thrust with min_thrust < max_thrust and
+/// 2·max_thrust² finite, and
 /// 0 < hover_thrust_normalised <= 1. Update together with AttitudeThrustMapSettings.
 template <typename Scalar>
 AttitudeMapStatus validate(const AttitudeThrustMapSettings<Scalar>& s) {
@@ -130,6 +131,8 @@ AttitudeMapStatus validate(const AttitudeThrustMapSettings<Scalar>& s) {
       !(hover >= s.min_thrust) || !(hover <= s.max_thrust)) {
     return bad;
   }
+  // The thrust cap compares squares (|t|² ≤ max_thrust²): they must exist.
+  if (!std::isfinite(Scalar(2) * s.max_thrust * s.max_thrust)) return bad;
   if (!(s.hover_thrust_normalised > Scalar(0)) || !(s.hover_thrust_normalised <= Scalar(1))) {
     return bad;
   }
@@ -501,9 +504,10 @@ AttitudeMapStatus AttitudeThrustMap<Scalar>::exact(const Vector3& acceleration, 
   const Scalar h_max =
       std::min(v * tan_max_tilt_, std::sqrt(std::max(Scalar(0), (max_t - v) * (max_t + v))));
   if (h_norm > h_max) {
-    const Scalar k = h_max / h_norm;  // h_norm > h_max >= 0, so no division by zero
-    h_x *= k;
-    h_y *= k;
+    // Direction first, then length: h_max / h_norm could underflow to a
+    // subnormal for a huge request and lose the cap's digits.
+    h_x = h_max * (h_x / h_norm);  // h_norm > h_max >= 0, so no division by zero
+    h_y = h_max * (h_y / h_norm);
     limited = true;
   }
 

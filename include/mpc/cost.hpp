@@ -32,6 +32,47 @@ struct QuadraticCost {
   }
 };
 
+namespace detail {
+/// The cost maps of eq. 11 from Φ = C'B' (3N×3N) and C'A' (3N×6) and full
+/// weights, into outputs already sized: H, F_x, F_r, F_u (QuadraticCost).
+/// Set-up code: allocates temporaries.
+template <typename Scalar, typename Phi, typename Free, typename DerivedQ, typename DerivedR,
+          typename DerivedS, typename H, typename Fx, typename Fr, typename Fu>
+void condensedCost(const Phi& phi, const Free& free_positions, const Eigen::MatrixBase<DerivedQ>& q,
+                   const Eigen::MatrixBase<DerivedR>& r, const Eigen::MatrixBase<DerivedS>& s,
+                   H& hessian, Fx& from_state, Fr& from_reference, Fu& from_previous_input) {
+  using Dense = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
+  const Eigen::Index n = phi.cols();
+  // D: identity on the diagonal blocks, −I below them.
+  Dense d = Dense::Identity(n, n);
+  for (Eigen::Index i = input_size; i < n; ++i) d(i, i - input_size) = Scalar(-1);
+  const Dense phi_t = phi.transpose();
+  const Dense d_t = d.transpose();
+  Dense phi_t_q(n, n), tracking(n, n), s_d(n, n), smoothing(n, n);
+  multiply(phi_t, q, phi_t_q);
+  multiply(phi_t_q, phi, tracking);
+  multiply(s, d, s_d);
+  multiply(d_t, s_d, smoothing);
+  hessian = Scalar(2) * (tracking + r + smoothing);
+  // Exact symmetry: the solver checks it, and rounding in the products breaks it.
+  for (Eigen::Index j = 0; j < n; ++j) {
+    for (Eigen::Index i = j + 1; i < n; ++i) {
+      const Scalar mean = Scalar(0.5) * (hessian(i, j) + hessian(j, i));
+      hessian(i, j) = mean;
+      hessian(j, i) = mean;
+    }
+  }
+  multiply(Scalar(2) * phi_t_q, free_positions, from_state);
+  from_reference = Scalar(-2) * phi_t_q;
+  // −2DᵀS d₀ with d₀ = E u_prev, E = [I; 0; …]: the first three columns of −2DᵀS,
+  // i.e. −2 (S D)ᵀ's first columns since S is symmetric.
+  const Dense s_t = s.transpose();
+  Dense d_t_s(n, n);
+  multiply(d_t, s_t, d_t_s);
+  from_previous_input = Scalar(-2) * d_t_s.leftCols(input_size);
+}
+}  // namespace detail
+
 /// Builds the cost from the prediction matrices and full 3N×3N weights
 /// (Q ≥ 0 on positions, R > 0 on inputs, S ≥ 0 on input changes). Setup code:
 /// it may allocate temporaries for large N.
@@ -39,37 +80,10 @@ template <typename Scalar, int N, typename DerivedQ, typename DerivedR, typename
 void buildCost(const PredictionMatrices<Scalar, N>& prediction,
                const Eigen::MatrixBase<DerivedQ>& q, const Eigen::MatrixBase<DerivedR>& r,
                const Eigen::MatrixBase<DerivedS>& s, QuadraticCost<Scalar, N>& out) {
-  constexpr int n = input_size * N;
   out.allocate();
-  using Dense = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
-  const auto& phi = prediction.position_from_input;
-  // D: identity on the diagonal blocks, −I below them.
-  Dense d = Dense::Identity(n, n);
-  for (int i = input_size; i < n; ++i) d(i, i - input_size) = Scalar(-1);
-  const Dense phi_t = phi.transpose();
-  const Dense d_t = d.transpose();
-  Dense phi_t_q(n, n), tracking(n, n), s_d(n, n), smoothing(n, n);
-  detail::multiply(phi_t, q, phi_t_q);
-  detail::multiply(phi_t_q, phi, tracking);
-  detail::multiply(s, d, s_d);
-  detail::multiply(d_t, s_d, smoothing);
-  out.hessian = Scalar(2) * (tracking + r + smoothing);
-  // Exact symmetry: the solver checks it, and rounding in the products breaks it.
-  for (int j = 0; j < n; ++j) {
-    for (int i = j + 1; i < n; ++i) {
-      const Scalar mean = Scalar(0.5) * (out.hessian(i, j) + out.hessian(j, i));
-      out.hessian(i, j) = mean;
-      out.hessian(j, i) = mean;
-    }
-  }
-  detail::multiply(Scalar(2) * phi_t_q, prediction.position_from_state, out.gradient_from_state);
-  out.gradient_from_reference = Scalar(-2) * phi_t_q;
-  // −2DᵀS d₀ with d₀ = E u_prev, E = [I; 0; …]: the first three columns of −2DᵀS,
-  // i.e. −2 (S D)ᵀ's first columns since S is symmetric.
-  const Dense s_t = s.transpose();
-  Dense d_t_s(n, n);
-  detail::multiply(d_t, s_t, d_t_s);
-  out.gradient_from_previous_input = Scalar(-2) * d_t_s.leftCols(input_size);
+  detail::condensedCost<Scalar>(prediction.position_from_input, prediction.position_from_state, q,
+                                r, s, out.hessian, out.gradient_from_state,
+                                out.gradient_from_reference, out.gradient_from_previous_input);
 }
 
 }  // namespace mpc

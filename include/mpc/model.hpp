@@ -2,6 +2,8 @@
 // input u = acceleration, exact zero-order-hold discretisation with step h.
 #pragma once
 
+#include <mpc/detail/ieee_guard.hpp>
+
 #include <Eigen/Core>
 
 namespace mpc {

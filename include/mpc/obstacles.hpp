@@ -31,6 +31,18 @@ constexpr const char* toString(ObstacleRowPolicy policy) {
   return policy == ObstacleRowPolicy::FirstCollision ? "first-collision" : "every-collision";
 }
 
+namespace detail {
+/// ‖v‖ without overflow or underflow in the squares: ‖v‖∞·‖v/‖v‖∞‖ (a
+/// sphere 2⁶⁰⁰ m away is 2⁶⁰⁰ m away, not infinitely far).
+template <typename Derived>
+typename Derived::Scalar safeNorm(const Eigen::MatrixBase<Derived>& v) {
+  using Scalar = typename Derived::Scalar;
+  const Scalar scale = v.cwiseAbs().maxCoeff();
+  if (!(scale > Scalar(0)) || !std::isfinite(scale)) return scale;
+  return scale * (v / scale).norm();
+}
+}  // namespace detail
+
 /// True when the obstacle is usable: finite, radius > 0.
 template <typename Scalar>
 bool isValid(const Obstacle<Scalar>& obstacle) {
@@ -48,13 +60,13 @@ template <typename Scalar>
 Scalar tangentNormal(const Position<Scalar>& point, const Position<Scalar>& centre,
                      const Position<Scalar>& fallback, Position<Scalar>& normal) {
   const Position<Scalar> offset = point - centre;
-  const Scalar distance = offset.norm();
+  const Scalar distance = detail::safeNorm(offset);
   // Below this the direction is noise: 1e-9 of the scale of the problem.
-  const Scalar tiny = Scalar(1e-9) * (Scalar(1) + centre.norm());
+  const Scalar tiny = Scalar(1e-9) * (Scalar(1) + detail::safeNorm(centre));
   if (distance > tiny) {
     normal = offset / distance;
   } else {
-    const Scalar fallback_norm = fallback.norm();
+    const Scalar fallback_norm = detail::safeNorm(fallback);
     normal = fallback_norm > tiny ? Position<Scalar>(fallback / fallback_norm)
                                   : Position<Scalar>::UnitZ();
   }

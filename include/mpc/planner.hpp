@@ -8,13 +8,12 @@
 #include <mpc/model.hpp>
 #include <mpc/obstacles.hpp>
 #include <mpc/path_smoothing.hpp>
-#include <mpc/prediction.hpp>
 #include <mpc/qp/qp_solver.hpp>
 
 #include <array>
-#include <chrono>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 namespace mpc {
 
@@ -25,13 +24,20 @@ enum class PlannerStatus {
   Success,                    ///< QP optimal; every predicted sample outside every sphere
   RefinementBudgetExhausted,  ///< QP optimal, but a predicted sample is still inside a
                               ///< sphere after config.max_refinements extra rows
-  RowCapacityExceeded,        ///< more rows were wanted than max_rows: some were left out
-  ObstaclesSoftened,          ///< hard rows infeasible: solved with an exactly penalised slack
+  RowCapacityExceeded,        ///< more rows were wanted than MaxRows: the earliest
+                              ///< samples' rows were kept
+  ObstaclesSoftened,          ///< the rows made the hard QP infeasible: solved with an
+                              ///< exactly penalised slack
   InsideObstacle,             ///< the vehicle is inside a safety sphere; rows were softened
-  PreviousPlanUsed,           ///< no QP answer: the previous plan shifted by one step
-  Braking,                    ///< no QP answer and no previous plan: a braking command
-  InvalidState,               ///< NaN/Inf in the measured state: braking command
-  InvalidReference,           ///< NaN/Inf or wrong size of the reference: braking command
+  PreviousPlanUsed,           ///< no QP answer (see hard_qp, soft_qp): the previous plan
+                              ///< shifted by one step
+  Braking,                    ///< no QP answer and no usable previous plan: braking
+  BudgetExhausted,            ///< the step's active-set budget ran out: previous plan
+                              ///< shifted, else braking (see fallback)
+  InvalidState,               ///< NaN/Inf in the measured state, or a state so large that
+                              ///< the cost overflows: braking command
+  InvalidReference,           ///< NaN/Inf, wrong size, or so large that the cost
+                              ///< overflows: braking command
   InvalidObstacle,            ///< setObstacles() refused the set (the old set is kept)
   InvalidConfig,              ///< the configuration was refused: see configIssue()
 };
@@ -46,6 +52,7 @@ constexpr const char* toString(PlannerStatus status) {
     case PlannerStatus::InsideObstacle: return "inside obstacle";
     case PlannerStatus::PreviousPlanUsed: return "previous plan used";
     case PlannerStatus::Braking: return "braking";
+    case PlannerStatus::BudgetExhausted: return "budget exhausted";
     case PlannerStatus::InvalidState: return "invalid state";
     case PlannerStatus::InvalidReference: return "invalid reference";
     case PlannerStatus::InvalidObstacle: return "invalid obstacle";
@@ -86,7 +93,9 @@ enum class ConfigIssue {
   ApsThreshold,       ///< ē finite and ≥ 0
   ActivationMargin,   ///< finite and ≥ 0
   Fallbacks,          ///< slack_penalty, slack_weight, braking_time finite and > 0;
-                      ///< max_refinements ≥ 0
+                      ///< max_refinements, max_plan_reuse ≥ 0
+  Budget,             ///< active_set_budget ≥ 0; qp tolerances finite and > 0,
+                      ///< its counts ≥ 0
   Hessian,            ///< the resulting H is not positive definite enough to factor
 };
 
@@ -102,7 +111,10 @@ constexpr const char* toString(ConfigIssue issue) {
     case ConfigIssue::ApsThreshold: return "APS threshold must be finite and >= 0";
     case ConfigIssue::ActivationMargin: return "activation margin must be finite and >= 0";
     case ConfigIssue::Fallbacks:
-      return "slack penalty/weight and braking time must be > 0, max_refinements >= 0";
+      return "slack penalty/weight and braking time must be > 0, max_refinements and "
+             "max_plan_reuse >= 0";
+    case ConfigIssue::Budget:
+      return "active-set budget and QP counts must be >= 0, QP tolerances finite and > 0";
     case ConfigIssue::Hessian: return "the QP Hessian is not positive definite";
   }
   return "unknown";
@@ -143,8 +155,19 @@ struct PlannerConfig {
   Scalar slack_penalty = Scalar(1e4);  ///< linear price of the obstacle slack (exact penalty)
   Scalar slack_weight = Scalar(1);     ///< quadratic price of the slack (keeps H definite)
   Scalar braking_time = Scalar(0.5);   ///< braking command u = clamp(−v / braking_time)
-  // -- diagnostics
-  bool measure_time = false;  ///< fill StepResult::solve_time_us (steady clock)
+  /// Consecutive steps the previous plan may stand in for a failed QP; the
+  /// next failure brakes. Each reuse shifts the plan by one step, so beyond
+  /// a few steps it holds its last input.
+  int max_plan_reuse = 5;
+  // -- work per step
+  /// Settings of the step's QP solves. max_iterations caps each solve; the
+  /// budget below caps them together.
+  QpSettings<Scalar> qp{};
+  /// Active-set changes allowed in one step, shared by the hard solve, its
+  /// refinements and the soft solve; when they run out the step returns
+  /// BudgetExhausted with the previous plan or braking. 0 picks
+  /// 10·(3N + 1), which the paper's scenarios stay far below.
+  int active_set_budget = 0;
 };
 
 /// One obstacle row of a step: which obstacle, which horizon sample.
@@ -158,6 +181,8 @@ template <typename Scalar, int N, int MaxRows>
 struct StepResult {
   PlannerStatus status = PlannerStatus::NotRun;
   Fallback fallback = Fallback::None;
+  QpStatus hard_qp = QpStatus::NotRun;  ///< the last hard solve (NotRun: none this step)
+  QpStatus soft_qp = QpStatus::NotRun;  ///< the last soft solve (NotRun: none this step)
   Input<Scalar> command = Input<Scalar>::Zero();  ///< û₀: the acceleration to apply, m/s²
   detail::Matrix<Scalar, input_size, N> planned_inputs;    ///< 3×N, û₀ … û_{N−1}
   detail::Matrix<Scalar, state_size, N> predicted_states;  ///< 6×N, x̂₁ … x̂_N
@@ -165,23 +190,22 @@ struct StepResult {
   int num_rows = 0;                     ///< obstacle rows in the final QP
   std::array<ObstacleRowInfo, MaxRows> rows{};  ///< the first num_rows are used
   int qp_solves = 0;                    ///< QP solves this step (1 + refinements + soft)
+  int active_set_changes = 0;           ///< summed over this step's solves (the budget's unit)
   QpInfo<Scalar> qp;                    ///< info of the last QP solve
   /// min over plan samples and spheres of ‖ŷᵢ − Oᵢ‖ − r (negative: inside), m
   Scalar min_clearance = std::numeric_limits<Scalar>::infinity();
-  Scalar solve_time_us = Scalar(0);     ///< whole step, when config.measure_time
 };
 
 /// The hard QP of a planner step, for logging and replay (the `.qpseq` files
 /// are such logs): minimise ½ÛᵀHÛ + fᵀÛ s.t. lower ≤ Û ≤ upper and
-/// row_lower ≤ rows·Û ≤ row_upper. Views into the planner: valid until the
-/// next step().
+/// row_lower ≤ rows·Û ≤ row_upper, with H = Planner::hessian(). Views into
+/// the planner: valid until the next step().
 template <typename Scalar>
 struct QpView {
   using MatrixRef = Eigen::Ref<const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>>;
   using RowsRef =
       Eigen::Ref<const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>;
   using VectorRef = Eigen::Ref<const Eigen::Matrix<Scalar, Eigen::Dynamic, 1>>;
-  MatrixRef hessian;    ///< H, 3N×3N
   VectorRef gradient;   ///< f, 3N
   VectorRef lower;      ///< 3N
   VectorRef upper;      ///< 3N
@@ -193,6 +217,11 @@ struct QpView {
   MatrixRef row_directions;
 };
 
+/// Obstacle rows a planner holds by default: one per horizon sample for a
+/// sphere the previous plan meets along its whole length, as many again for
+/// the refinements' rows and for a second sphere; at least 8.
+constexpr int defaultMaxRows(int horizon) { return 2 * horizon < 8 ? 8 : 2 * horizon; }
+
 /// Model predictive planner for a point-mass quadcopter (paper §3).
 ///
 /// Each step() takes the measured state x̄[k] = (p, v) (world frame, z up,
@@ -202,23 +231,26 @@ struct QpView {
 /// linearisation points and the fallback), the previously applied input (the
 /// Δu term), the obstacle set, and the QP's active set (warm start).
 ///
-/// Everything that depends only on the configuration — A', B', C'A', C'B',
-/// H and its factor, the gradient maps — is computed at construction; a step
-/// forms f, the bounds and the obstacle rows, and solves. step() allocates
-/// nothing and throws nothing. The object is large for big N (its matrices
-/// are heap-backed above Eigen's fixed-size limit, allocated at construction):
-/// build it once at start-up.
+/// Memory. With the per-axis weights of the configuration, x, y and z are
+/// decoupled copies of one N-input problem: the planner keeps H⁻¹ and H per
+/// axis inside its QP solver, H⁻¹Φᵀ per axis (3N² scalars) and forms Φ, f and
+/// the rows from the closed form of the double integrator; sizeof(Planner)
+/// is the whole footprint, with no heap (README: memory table).
+/// setWeightMatrices() switches to full 3N×3N matrices, allocated then.
+/// step() allocates nothing and throws nothing.
 ///
 /// \tparam N             horizon length, ≥ 1.
 /// \tparam Scalar        float or double.
 /// \tparam MaxObstacles  capacity of the obstacle set.
-template <int N, typename Scalar = double, int MaxObstacles = 16>
+/// \tparam MaxRows       capacity for obstacle rows in one step (defaultMaxRows(N)).
+template <int N, typename Scalar = double, int MaxObstacles = 16, int MaxRows = defaultMaxRows(N)>
 class Planner {
  public:
   static_assert(N >= 1, "Planner: the horizon needs at least one step");
+  static_assert(MaxRows >= 1, "Planner: room for at least one obstacle row");
   static constexpr int horizon = N;
-  static constexpr int num_inputs = input_size * N;                ///< QP variables, 3N
-  static constexpr int max_rows = num_inputs < 8 ? 8 : num_inputs;  ///< obstacle-row capacity
+  static constexpr int num_inputs = input_size * N;  ///< QP variables Û, 3N
+  static constexpr int max_rows = MaxRows;           ///< obstacle-row capacity
   static constexpr int max_obstacles = MaxObstacles;
 
   using Config = PlannerConfig<Scalar>;
@@ -226,14 +258,24 @@ class Planner {
   using StateVector = State<Scalar>;
   using InputVector = Input<Scalar>;
   using ObstacleType = Obstacle<Scalar>;
-  using InputsVector = detail::Vector<Scalar, num_inputs>;            ///< 3N
-  using WeightMatrix = detail::Matrix<Scalar, num_inputs, num_inputs>;  ///< 3N×3N
+
+  /// Entry (i, j) of the step QP's H (3N×3N), for Planner::hessian().
+  struct HessianEntry {
+    const Planner* planner;
+    Scalar operator()(Eigen::Index i, Eigen::Index j) const {
+      return planner->hessianEntry(static_cast<int>(i), static_cast<int>(j));
+    }
+  };
+  using HessianExpression =
+      Eigen::CwiseNullaryOp<HessianEntry, Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>>;
 
   /// Builds everything that depends on the configuration. Check status().
   explicit Planner(const Config& config = Config());
 
   /// Replaces the per-axis diagonal weights by full 3N×3N matrices Q, R, S
-  /// (acting on Ŷ, Û and ΔÛ of eq. 11). Refactors H; may allocate (setup).
+  /// (acting on Ŷ, Û and ΔÛ of eq. 11). Set-up: allocates the full
+  /// matrices (about 3·(3N)² scalars) and, when the weights couple the
+  /// axes, the QP workspace for a dense H.
   template <typename DerivedQ, typename DerivedR, typename DerivedS>
   PlannerStatus setWeightMatrices(const Eigen::MatrixBase<DerivedQ>& q,
                                   const Eigen::MatrixBase<DerivedR>& r,
@@ -246,7 +288,8 @@ class Planner {
   void clearObstacles() { num_obstacles_ = 0; }
 
   /// One MPC step. `reference` is 3×N (column j: desired position at
-  /// (k+j+1)h) or a stacked 3N vector. Returns result().status.
+  /// (k+j+1)h) or a stacked 3N vector, of any Eigen type. Returns
+  /// result().status.
   template <typename DerivedRef>
   PlannerStatus step(const StateVector& measured, const Eigen::MatrixBase<DerivedRef>& reference);
 
@@ -259,48 +302,61 @@ class Planner {
   const Config& config() const { return config_; }
   int numObstacles() const { return num_obstacles_; }
   const ObstacleType& obstacle(int i) const { return obstacles_[static_cast<std::size_t>(i)]; }
-  const PredictionMatrices<Scalar, N>& prediction() const { return prediction_; }
-  const QuadraticCost<Scalar, N>& cost() const { return cost_; }
+  /// H of the step QP (eq. 19), 3N×3N, as an expression: `MatrixXd h = hessian();`.
+  HessianExpression hessian() const {
+    return HessianExpression(num_inputs, num_inputs, HessianEntry{this});
+  }
   /// The hard QP of the last step (before any soft fallback).
   QpView<Scalar> lastQp() const {
     const int m = result_.num_rows;
-    return QpView<Scalar>{cost_.hessian,
-                          gradient_,
-                          lower_,
-                          upper_,
-                          rows_t_.leftCols(m).transpose(),
+    return QpView<Scalar>{gradient_.head(num_inputs),
+                          lower_.head(num_inputs),
+                          upper_.head(num_inputs),
+                          rows_t_.topLeftCorner(num_inputs, m).transpose(),
                           row_lower_.head(m),
                           row_upper_.head(m),
-                          row_directions_.leftCols(m)};
+                          hard_directions_.topLeftCorner(num_inputs, m)};
   }
   /// The input the Δu term compares against (the last command; zero at first).
   const InputVector& previousInput() const { return previous_input_; }
 
  private:
-  using HardSolver = QpSolver<Scalar, num_inputs, max_rows>;
-  using SoftSolver = QpSolver<Scalar, num_inputs + 1, max_rows>;
+  // The QP has the 3N inputs and one slack s ≥ 0 for the obstacle rows.
+  // The hard problem gives s no price and no part in the rows, so s = 0;
+  // the soft one prices it and relaxes every row by it. One solver, one H.
+  static constexpr int qp_vars = num_inputs + 1;
+  static constexpr int slack = num_inputs;  ///< index of s
+  using Solver = QpSolver<Scalar, qp_vars, max_rows, N>;
+  using QpVector = detail::Vector<Scalar, qp_vars>;
   // Rows are stored transposed, one per column: built contiguously, and
   // handed to the solver as (…).transpose(), a row-major A that it reads in place.
-  using RowsTransposed = detail::Matrix<Scalar, num_inputs, max_rows>;
-  using SoftRowsTransposed = detail::Matrix<Scalar, num_inputs + 1, max_rows>;
+  using RowsTransposed = detail::Matrix<Scalar, qp_vars, max_rows>;
   using RowBounds = detail::Vector<Scalar, max_rows>;
-  using StackedPositions = detail::Vector<Scalar, position_size * N>;
+  /// Full weights (setWeightMatrices): f = F_x x̄₀ + F_r Y_d + F_u u_prev.
+  struct FullCost {
+    using Dense = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
+    Dense hessian, from_state, from_reference, from_previous_input, hinv_phi_t;
+  };
 
   ConfigIssue validate(const Config& config) const;
+  Scalar hessianEntry(int i, int j) const;
+  Scalar axisHessianEntry(int axis, int j, int k) const;
+  Scalar phi(int lag) const { return phi_(lag); }
   ConfigIssue factor();
   void buildBounds();
-  void fillGradient(const StateVector& x0);
+  bool fillGradient(const StateVector& x0);
   template <typename DerivedRef>
   bool loadReference(const Eigen::MatrixBase<DerivedRef>& reference);
   void linearisationPoints(const StateVector& x0);
   Position<Scalar> centreAt(int obstacle, int sample) const;
+  Scalar surfaceTolerance(int obstacle) const;
   bool addRow(int obstacle, int sample, const Position<Scalar>& point, const StateVector& x0);
-  int collectRows(const StateVector& x0);
+  void collectRows(const StateVector& x0);
   int addRowsForIntrusions(const StateVector& x0);
   Scalar clearance() const;
-  void rollOut(const StateVector& x0, const InputsVector& inputs);
-  bool solveHard(bool warm);
-  bool solveSoft();
+  void rollOut(const StateVector& x0, const QpVector& inputs);
+  QpStatus solve(bool soft, bool warm);
+  void setWarmStart(bool same_step);
   void usePreviousPlan();
   void brake(const StateVector& state);
   void finishStep(const StateVector& x0);
@@ -311,14 +367,15 @@ class Planner {
   PlannerStatus config_status_ = PlannerStatus::InvalidConfig;
 
   // Cache: depends on the configuration only.
-  PredictionMatrices<Scalar, N> prediction_;
-  QuadraticCost<Scalar, N> cost_;
-  InputsVector lower_, upper_;  ///< 3N input bounds (eq. 16)
-  HardSolver hard_;             ///< holds H⁻¹ of the step QP
-  /// H⁻¹Φᵀ (3N×3N): columns 3(i−1)…3i−1 map a sample-i row's normal n to
-  /// H⁻¹aᵀ, so a row costs the solver O(N) instead of an O(N²) product.
-  detail::Matrix<Scalar, num_inputs, num_inputs> hinv_phi_t_;
-  SoftSolver soft_;             ///< the same QP plus one slack variable
+  detail::Vector<Scalar, N> phi_;  ///< φ_d = h²(d + ½): sample i's position from input i−1−d
+  /// H_a⁻¹Φᵀ per axis a (N×N each, side by side): column i−1 maps a
+  /// sample-i row's normal component to H⁻¹aᵀ on that axis, so a row costs
+  /// the solver O(N) instead of an O(N²) product.
+  detail::Matrix<Scalar, N, 3 * N> axis_hinv_phi_t_;
+  std::optional<FullCost> full_;  ///< after setWeightMatrices()
+  QpVector lower_, upper_;        ///< input bounds (eq. 16), then s ∈ [0, ∞)
+  Solver qp_;
+  int budget_ = 0;                ///< active-set changes per step
 
   // Between steps.
   std::array<ObstacleType, static_cast<std::size_t>(MaxObstacles)> obstacles_{};
@@ -326,24 +383,23 @@ class Planner {
   PathSmoother<Scalar> smoother_;
   InputVector previous_input_ = InputVector::Zero();
   bool has_plan_ = false;
+  int plan_reuses_ = 0;  ///< consecutive steps on the previous plan
   std::array<ObstacleRowInfo, max_rows> last_rows_{};  ///< the previous step's rows …
   std::array<signed char, max_rows> last_row_sides_{};  ///< … and their final QP sides
   int last_num_rows_ = 0;
-  InputsVector plan_inputs_;  ///< 3N, the last plan's inputs (shift fallback)
+  detail::Vector<Scalar, num_inputs> plan_inputs_;      ///< the last plan's inputs
   detail::Matrix<Scalar, state_size, N> plan_states_;  ///< 6×N, the last plan x̂₁ … x̂_N
 
   // Workspace of a step.
-  StackedPositions reference_;  ///< 3N, Y_d
-  InputsVector gradient_;       ///< 3N, f
-  InputsVector inputs_;         ///< 3N, Û being evaluated
+  detail::Vector<Scalar, position_size * N> reference_;  ///< 3N, Y_d
+  QpVector gradient_;  ///< f, then the slack's price (0 in the hard QP)
+  QpVector inputs_;    ///< Û being evaluated, then s
   detail::Matrix<Scalar, position_size, N> points_;  ///< 3×N, linearisation point per sample
-  RowsTransposed rows_t_;       ///< 3N×max_rows, obstacle rows aᵀ
-  detail::Matrix<Scalar, num_inputs, max_rows> row_directions_;  ///< 3N×max_rows, H⁻¹aᵀ per row
-  detail::Matrix<Scalar, num_inputs + 1, max_rows> soft_directions_;  ///< the same with slack
-  RowBounds row_lower_, row_upper_;  ///< max_rows, r + nᵀ(O − C A^i x₀) and +inf
-  SoftRowsTransposed soft_rows_t_;  ///< the same with the slack entry
-  detail::Vector<Scalar, num_inputs + 1> soft_gradient_, soft_lower_, soft_upper_;
-  typename HardSolver::ActiveSet warm_;  ///< shifted active set for the next solve
+  RowsTransposed rows_t_;           ///< obstacle rows aᵀ, then the slack's coefficient
+  RowsTransposed hard_directions_;  ///< H⁻¹aᵀ per row, slack entry 0
+  RowBounds row_lower_, row_upper_;  ///< r + nᵀ(O − C A^i x₀) and +inf
+  typename Solver::ActiveSet warm_;  ///< shifted active set for the next solve
+  int remaining_ = 0;                ///< active-set changes left this step
   bool row_overflow_ = false;
 
   Result result_;

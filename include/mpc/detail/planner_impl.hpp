@@ -7,73 +7,58 @@
 namespace mpc {
 
 namespace detail {
-/// Tolerance for "a plan sample is inside a sphere": rows are exact tangent
-/// planes, so a constrained sample misses r only by the QP's tolerance.
+/// How far inside a sphere a sample may be and still count as on its
+/// surface, per metre of radius: rows are exact tangent planes, so a
+/// constrained sample misses r only by the QP's tolerance (1e-9 relative in
+/// double, 1e-4 in float) carried through the rollout.
 template <typename Scalar>
-constexpr Scalar intrusionTolerance() {
+constexpr Scalar surfaceTolerancePerMetre() {
   return byPrecision<Scalar>(1e-7, 1e-3);
 }
 }  // namespace detail
 
 // ---------------------------------------------------------------- setup
 
-template <int N, typename Scalar, int MaxObstacles>
-Planner<N, Scalar, MaxObstacles>::Planner(const Config& config)
-    : config_(config), hard_(num_inputs, max_rows), soft_(num_inputs + 1, max_rows) {
-  detail::allocate(lower_, num_inputs, 1);
-  detail::allocate(upper_, num_inputs, 1);
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+Planner<N, Scalar, MaxObstacles, MaxRows>::Planner(const Config& config) : config_(config) {
+  detail::allocate(phi_, N, 1);
+  detail::allocate(axis_hinv_phi_t_, N, 3 * N);
+  detail::allocate(lower_, qp_vars, 1);
+  detail::allocate(upper_, qp_vars, 1);
   detail::allocate(plan_inputs_, num_inputs, 1);
   detail::allocate(plan_states_, state_size, N);
   detail::allocate(reference_, position_size * N, 1);
-  detail::allocate(gradient_, num_inputs, 1);
-  detail::allocate(inputs_, num_inputs, 1);
+  detail::allocate(gradient_, qp_vars, 1);
+  detail::allocate(inputs_, qp_vars, 1);
   detail::allocate(points_, position_size, N);
-  detail::allocate(rows_t_, num_inputs, max_rows);
+  detail::allocate(rows_t_, qp_vars, max_rows);
+  detail::allocate(hard_directions_, qp_vars, max_rows);
   detail::allocate(row_lower_, max_rows, 1);
   detail::allocate(row_upper_, max_rows, 1);
   row_upper_.setConstant(std::numeric_limits<Scalar>::infinity());
-  detail::allocate(soft_rows_t_, num_inputs + 1, max_rows);
-  detail::allocate(row_directions_, num_inputs, max_rows);
-  detail::allocate(soft_directions_, num_inputs + 1, max_rows);
-  detail::allocate(hinv_phi_t_, num_inputs, num_inputs);
-  detail::allocate(soft_gradient_, num_inputs + 1, 1);
-  detail::allocate(soft_lower_, num_inputs + 1, 1);
-  detail::allocate(soft_upper_, num_inputs + 1, 1);
-  detail::allocate(warm_, num_inputs + max_rows, 1);
+  detail::allocate(warm_, qp_vars + max_rows, 1);
   detail::allocate(result_.planned_inputs, input_size, N);
   detail::allocate(result_.predicted_states, state_size, N);
-  prediction_.allocate();
-  cost_.allocate();
 
   config_issue_ = validate(config_);
   if (config_issue_ != ConfigIssue::None) return;
+  budget_ = config_.active_set_budget > 0 ? config_.active_set_budget : 10 * qp_vars;
+  const Scalar h = config_.sampling_time;
+  for (int d = 0; d < N; ++d) phi_(d) = h * h * (Scalar(d) + Scalar(0.5));
   buildBounds();
-  predictionMatrices(config_.sampling_time, prediction_);
-  // Per-axis diagonal weights, repeated over the horizon (stage-major).
-  using Dense = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
-  Dense q = Dense::Zero(num_inputs, num_inputs);
-  Dense r = q;
-  Dense s = q;
-  for (int i = 0; i < num_inputs; ++i) {
-    q(i, i) = config_.tracking_weight(i % 3);
-    r(i, i) = config_.input_weight(i % 3);
-    s(i, i) = config_.input_change_weight(i % 3);
-  }
-  buildCost(prediction_, q, r, s, cost_);
   config_issue_ = factor();
   config_status_ = config_issue_ == ConfigIssue::None ? PlannerStatus::Success
                                                       : PlannerStatus::InvalidConfig;
   smoother_ = PathSmoother<Scalar>(config_.aps_threshold, config_.smoothing);
 }
 
-template <int N, typename Scalar, int MaxObstacles>
-ConfigIssue Planner<N, Scalar, MaxObstacles>::validate(const Config& c) const {
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+ConfigIssue Planner<N, Scalar, MaxObstacles, MaxRows>::validate(const Config& c) const {
   const auto finite_nonnegative = [](const auto& v) {
     return v.allFinite() && (v.array() >= Scalar(0)).all();
   };
-  if (!std::isfinite(c.sampling_time) || !(c.sampling_time > Scalar(0))) {
-    return ConfigIssue::SamplingTime;
-  }
+  const auto positive = [](Scalar v) { return std::isfinite(v) && v > Scalar(0); };
+  if (!positive(c.sampling_time)) return ConfigIssue::SamplingTime;
   if (!finite_nonnegative(c.tracking_weight)) return ConfigIssue::TrackingWeight;
   if (!c.input_weight.allFinite() || !(c.input_weight.array() > Scalar(0)).all()) {
     return ConfigIssue::InputWeight;
@@ -89,46 +74,87 @@ ConfigIssue Planner<N, Scalar, MaxObstacles>::validate(const Config& c) const {
   if (!std::isfinite(c.activation_margin) || !(c.activation_margin >= Scalar(0))) {
     return ConfigIssue::ActivationMargin;
   }
-  const auto positive = [](Scalar v) { return std::isfinite(v) && v > Scalar(0); };
   if (!positive(c.slack_penalty) || !positive(c.slack_weight) || !positive(c.braking_time) ||
-      c.max_refinements < 0) {
+      c.max_refinements < 0 || c.max_plan_reuse < 0) {
     return ConfigIssue::Fallbacks;
   }
-  return ConfigIssue::None;
-}
-
-// Factors H for the hard QP and blockdiag(H, slack_weight) for the soft one.
-template <int N, typename Scalar, int MaxObstacles>
-ConfigIssue Planner<N, Scalar, MaxObstacles>::factor() {
-  if (hard_.setHessian(cost_.hessian) != QpStatus::Optimal) return ConfigIssue::Hessian;
-  Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> soft_hessian =
-      Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>::Zero(num_inputs + 1,
-                                                                  num_inputs + 1);
-  soft_hessian.topLeftCorner(num_inputs, num_inputs) = cost_.hessian;
-  soft_hessian(num_inputs, num_inputs) = config_.slack_weight;
-  if (soft_.setHessian(soft_hessian) != QpStatus::Optimal) return ConfigIssue::Hessian;
-  for (Eigen::Index j = 0; j < prediction_.position_from_input.rows(); ++j) {
-    hard_.multiplyByHessianInverse(prediction_.position_from_input.row(j).transpose(),
-                                   hinv_phi_t_.col(j));
+  const QpSettings<Scalar>& qp = c.qp;
+  if (c.active_set_budget < 0 || qp.max_iterations < 0 || qp.max_rebuilds < 0 ||
+      qp.refinement_steps < 0 || !positive(qp.primal_tolerance) ||
+      !positive(qp.dual_tolerance) || !positive(qp.inaccurate_ratio) ||
+      !positive(qp.pivot_tolerance) || !positive(qp.max_condition)) {
+    return ConfigIssue::Budget;
   }
   return ConfigIssue::None;
 }
 
-template <int N, typename Scalar, int MaxObstacles>
-void Planner<N, Scalar, MaxObstacles>::buildBounds() {
+// H = 2(ΦᵀQΦ + R + DᵀSD) (cost.hpp). With per-axis weights it is zero
+// between axes, and on axis a, between inputs j and k, Φ's Toeplitz
+// entries φ give (ΦᵀΦ)_jk = Σ_{i ≥ max(j,k)} φ_{i−j} φ_{i−k}, and DᵀD is
+// tridiagonal (2 on the diagonal, 1 at the last input, −1 beside it).
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+Scalar Planner<N, Scalar, MaxObstacles, MaxRows>::axisHessianEntry(int axis, int j, int k) const {
+  Scalar tracking = Scalar(0);
+  for (int i = std::max(j, k); i < N; ++i) tracking += phi(i - j) * phi(i - k);
+  const int gap = j > k ? j - k : k - j;
+  const Scalar difference = gap == 0 ? Scalar(j + 1 < N ? 2 : 1) : gap == 1 ? Scalar(-1) : Scalar(0);
+  const Scalar input = gap == 0 ? config_.input_weight(axis) : Scalar(0);
+  return Scalar(2) * (config_.tracking_weight(axis) * tracking + input +
+                      config_.input_change_weight(axis) * difference);
+}
+
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+Scalar Planner<N, Scalar, MaxObstacles, MaxRows>::hessianEntry(int i, int j) const {
+  if (full_) return full_->hessian(i, j);
+  if (i % input_size != j % input_size) return Scalar(0);
+  return axisHessianEntry(i % input_size, i / input_size, j / input_size);
+}
+
+// Factors blockdiag(H, slack_weight), read entry by entry (no 3N×3N copy),
+// then forms H⁻¹Φᵀ, per axis unless the weights are full.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+ConfigIssue Planner<N, Scalar, MaxObstacles, MaxRows>::factor() {
+  const auto entry = [this](Eigen::Index i, Eigen::Index j) {
+    if (i == slack || j == slack) return i == j ? config_.slack_weight : Scalar(0);
+    return hessianEntry(static_cast<int>(i), static_cast<int>(j));
+  };
+  using Dense = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
+  if (qp_.setHessian(Dense::NullaryExpr(qp_vars, qp_vars, entry)) != QpStatus::Optimal) {
+    return ConfigIssue::Hessian;
+  }
+  // Row 3c + a of Φ (sample c + 1, axis a) is φ_{c−j} at inputs 3j + a, j ≤ c.
+  QpVector& row = inputs_;
+  QpVector& image = gradient_;
+  for (int c = 0; c < N; ++c) {
+    for (int a = 0; a < input_size; ++a) {
+      row.setZero();
+      for (int j = 0; j <= c; ++j) row(input_size * j + a) = phi(c - j);
+      qp_.multiplyByHessianInverse(row, image);
+      if (full_) {
+        full_->hinv_phi_t.col(input_size * c + a) = image.head(num_inputs);
+      } else {
+        for (int j = 0; j < N; ++j) axis_hinv_phi_t_(j, a * N + c) = image(input_size * j + a);
+      }
+    }
+  }
+  inputs_.setZero();
+  gradient_.setZero();
+  return ConfigIssue::None;
+}
+
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+void Planner<N, Scalar, MaxObstacles, MaxRows>::buildBounds() {
   for (int i = 0; i < num_inputs; ++i) {
     lower_(i) = config_.input_lower(i % 3);
     upper_(i) = config_.input_upper(i % 3);
   }
-  soft_lower_.head(num_inputs) = lower_;
-  soft_upper_.head(num_inputs) = upper_;
-  soft_lower_(num_inputs) = Scalar(0);
-  soft_upper_(num_inputs) = std::numeric_limits<Scalar>::infinity();
+  lower_(slack) = Scalar(0);
+  upper_(slack) = std::numeric_limits<Scalar>::infinity();
 }
 
-template <int N, typename Scalar, int MaxObstacles>
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 template <typename DerivedQ, typename DerivedR, typename DerivedS>
-PlannerStatus Planner<N, Scalar, MaxObstacles>::setWeightMatrices(
+PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::setWeightMatrices(
     const Eigen::MatrixBase<DerivedQ>& q, const Eigen::MatrixBase<DerivedR>& r,
     const Eigen::MatrixBase<DerivedS>& s) {
   if (config_issue_ != ConfigIssue::None && config_issue_ != ConfigIssue::Hessian) {
@@ -152,16 +178,34 @@ PlannerStatus Planner<N, Scalar, MaxObstacles>::setWeightMatrices(
                             : !check(s, false) ? ConfigIssue::InputChangeWeight
                                                : ConfigIssue::None;
   if (issue != ConfigIssue::None) return PlannerStatus::InvalidConfig;
-  buildCost(prediction_, q, r, s, cost_);
+  // Φ = C'B' and C'A' from the closed form, then the cost maps of eq. 11.
+  Dense phi_full = Dense::Zero(num_inputs, num_inputs);
+  Dense free_positions = Dense::Zero(num_inputs, state_size);
+  for (int c = 0; c < N; ++c) {
+    for (int a = 0; a < input_size; ++a) {
+      for (int j = 0; j <= c; ++j) phi_full(input_size * c + a, input_size * j + a) = phi(c - j);
+      free_positions(input_size * c + a, a) = Scalar(1);
+      free_positions(input_size * c + a, 3 + a) = Scalar(c + 1) * config_.sampling_time;
+    }
+  }
+  FullCost full;
+  full.hessian.resize(num_inputs, num_inputs);
+  full.from_state.resize(num_inputs, state_size);
+  full.from_reference.resize(num_inputs, num_inputs);
+  full.from_previous_input.resize(num_inputs, input_size);
+  full.hinv_phi_t.resize(num_inputs, num_inputs);
+  detail::condensedCost<Scalar>(phi_full, free_positions, q, r, s, full.hessian, full.from_state,
+                                full.from_reference, full.from_previous_input);
+  full_ = std::move(full);
   config_issue_ = factor();
   config_status_ = config_issue_ == ConfigIssue::None ? PlannerStatus::Success
                                                       : PlannerStatus::InvalidConfig;
   return config_status_;
 }
 
-template <int N, typename Scalar, int MaxObstacles>
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 template <typename Container>
-PlannerStatus Planner<N, Scalar, MaxObstacles>::setObstacles(const Container& obstacles) {
+PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::setObstacles(const Container& obstacles) {
   int count = 0;
   for (const auto& o : obstacles) {
     if (!isValid(o) || ++count > MaxObstacles) return PlannerStatus::InvalidObstacle;
@@ -171,11 +215,12 @@ PlannerStatus Planner<N, Scalar, MaxObstacles>::setObstacles(const Container& ob
   return PlannerStatus::Success;
 }
 
-template <int N, typename Scalar, int MaxObstacles>
-void Planner<N, Scalar, MaxObstacles>::reset() {
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+void Planner<N, Scalar, MaxObstacles, MaxRows>::reset() {
   smoother_.reset();
   previous_input_.setZero();
   has_plan_ = false;
+  plan_reuses_ = 0;
   result_ = Result{};
   detail::allocate(result_.planned_inputs, input_size, N);
   detail::allocate(result_.predicted_states, state_size, N);
@@ -183,17 +228,19 @@ void Planner<N, Scalar, MaxObstacles>::reset() {
 
 // ---------------------------------------------------------------- step
 
-template <int N, typename Scalar, int MaxObstacles>
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 template <typename DerivedRef>
-PlannerStatus Planner<N, Scalar, MaxObstacles>::step(
+PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::step(
     const StateVector& measured, const Eigen::MatrixBase<DerivedRef>& reference) {
-  const auto start = config_.measure_time ? std::chrono::steady_clock::now()
-                                           : std::chrono::steady_clock::time_point{};
   result_.fallback = Fallback::None;
+  result_.hard_qp = QpStatus::NotRun;
+  result_.soft_qp = QpStatus::NotRun;
   result_.num_rows = 0;
   result_.qp_solves = 0;
+  result_.active_set_changes = 0;
   result_.qp = QpInfo<Scalar>{};
   row_overflow_ = false;
+  remaining_ = budget_;
 
   // Refused inputs: brake from the best state we have, never plan from NaN.
   PlannerStatus refused = PlannerStatus::Success;
@@ -203,6 +250,29 @@ PlannerStatus Planner<N, Scalar, MaxObstacles>::step(
     refused = PlannerStatus::InvalidState;
   } else if (!loadReference(reference)) {
     refused = PlannerStatus::InvalidReference;
+  }
+
+  // Near a sphere: within the activation distance, or one step's travel of it.
+  bool inside = false;
+  bool near = false;
+  if (refused == PlannerStatus::Success) {
+    const Scalar reach = config_.activation_margin +
+                         detail::safeNorm(measured.template tail<3>()) * config_.sampling_time;
+    for (int o = 0; o < num_obstacles_; ++o) {
+      const auto& ob = obstacles_[static_cast<std::size_t>(o)];
+      const Scalar distance = detail::safeNorm(measured.template head<3>() - ob.centre);
+      inside = inside || distance < ob.radius - surfaceTolerance(o);
+      near = near || distance < ob.radius + reach;
+    }
+    // APS (eq. 20–21) picks the state to plan from; near a sphere, the truth.
+    result_.smoothing = smoother_.select(measured, near && config_.aps_measured_near_obstacles);
+    // A finite but huge state or reference can overflow f: refuse it too,
+    // blaming whichever is larger.
+    if (!fillGradient(result_.smoothing.fed_state)) {
+      refused = reference_.cwiseAbs().maxCoeff() >= measured.cwiseAbs().maxCoeff()
+                    ? PlannerStatus::InvalidReference
+                    : PlannerStatus::InvalidState;
+    }
   }
   if (refused != PlannerStatus::Success) {
     StateVector substitute = measured;
@@ -219,82 +289,76 @@ PlannerStatus Planner<N, Scalar, MaxObstacles>::step(
       // No model to roll out with: publish the braking command alone.
       result_.command = inputs_.template head<3>();
       for (int i = 0; i < N; ++i) result_.planned_inputs.col(i) = result_.command;
-      result_.predicted_states.setZero();
       for (int i = 0; i < N; ++i) result_.predicted_states.col(i) = substitute;
     }
     return refused;
   }
 
-  // Near a sphere: within the activation distance, or one step's travel of it.
-  bool inside = false;
-  bool near = false;
-  const Scalar reach = config_.activation_margin +
-                       measured.template tail<3>().norm() * config_.sampling_time;
-  for (int o = 0; o < num_obstacles_; ++o) {
-    const auto& ob = obstacles_[static_cast<std::size_t>(o)];
-    const Scalar distance = (measured.template head<3>() - ob.centre).norm();
-    inside = inside || distance < ob.radius;
-    near = near || distance < ob.radius + reach;
-  }
-
-  // APS (eq. 20–21) picks the state to plan from; near a sphere, the truth.
-  result_.smoothing = smoother_.select(measured, near && config_.aps_measured_near_obstacles);
   const StateVector x0 = result_.smoothing.fed_state;
-  fillGradient(x0);
-
   linearisationPoints(x0);
   collectRows(x0);
 
+  // The hard QP, unless the vehicle is already inside: then, or when the
+  // rows make the hard QP infeasible, the soft one. Then rows for samples
+  // that the plan still puts inside a sphere (exact distance), each solved
+  // again from the last active set, within max_refinements.
   PlannerStatus status = PlannerStatus::Success;
-  bool solved = !inside && solveHard(has_plan_);
-  if (solved) {
-    // Rows for samples that the plan still puts inside a sphere (exact
-    // distance), each solved again from the last active set, within budget.
-    for (int refinement = 0;; ++refinement) {
-      rollOut(x0, inputs_);
-      if (clearance() >= -detail::intrusionTolerance<Scalar>()) break;
-      if (refinement == config_.max_refinements) {
-        status = PlannerStatus::RefinementBudgetExhausted;
-        break;
-      }
-      if (addRowsForIntrusions(x0) == 0) {
-        status = PlannerStatus::RowCapacityExceeded;
-        break;
-      }
-      if (!solveHard(true)) {
-        solved = false;
-        break;
-      }
+  bool soft = inside;
+  const auto solveStep = [&](bool warm) {
+    QpStatus qp = solve(soft, warm);
+    if (!soft && qp == QpStatus::Infeasible && result_.num_rows > 0) {
+      soft = true;
+      qp = solve(true, false);
     }
+    return qp;
+  };
+  QpStatus qp = solveStep(has_plan_);
+  for (int refinement = 0; qp == QpStatus::Optimal; ++refinement) {
+    rollOut(x0, inputs_);
+    if (clearance() >= -surfaceTolerance(-1)) break;
+    if (refinement == config_.max_refinements) {
+      if (!soft) status = PlannerStatus::RefinementBudgetExhausted;
+      break;
+    }
+    if (addRowsForIntrusions(x0) == 0) {
+      if (!soft) status = PlannerStatus::RowCapacityExceeded;
+      break;
+    }
+    qp = solveStep(true);
   }
-  if (!solved) {
-    if (solveSoft()) {
+  if (qp == QpStatus::Optimal) {
+    plan_reuses_ = 0;
+    if (soft) {
       result_.fallback = Fallback::SoftRows;
       status = inside ? PlannerStatus::InsideObstacle : PlannerStatus::ObstaclesSoftened;
-    } else if (has_plan_) {
+    }
+  } else {
+    const bool budget = qp == QpStatus::IterationLimit && remaining_ <= 0;
+    if (has_plan_ && plan_reuses_ < config_.max_plan_reuse) {
       usePreviousPlan();
-      status = PlannerStatus::PreviousPlanUsed;
+      ++plan_reuses_;
+      status = budget ? PlannerStatus::BudgetExhausted : PlannerStatus::PreviousPlanUsed;
     } else {
       brake(x0);
-      status = PlannerStatus::Braking;
+      status = budget ? PlannerStatus::BudgetExhausted : PlannerStatus::Braking;
     }
   }
   if (status == PlannerStatus::Success && row_overflow_) status = PlannerStatus::RowCapacityExceeded;
   result_.status = status;
   finishStep(x0);
-  if (config_.measure_time) {
-    result_.solve_time_us = std::chrono::duration<Scalar, std::micro>(
-                                std::chrono::steady_clock::now() - start)
-                                .count();
-  }
   return status;
 }
 
-template <int N, typename Scalar, int MaxObstacles>
+// Element-wise copy: compiles for any shape (3×N, 3N×1, fixed or dynamic);
+// the shape is checked at run time.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 template <typename DerivedRef>
-bool Planner<N, Scalar, MaxObstacles>::loadReference(const Eigen::MatrixBase<DerivedRef>& ref) {
+bool Planner<N, Scalar, MaxObstacles, MaxRows>::loadReference(
+    const Eigen::MatrixBase<DerivedRef>& ref) {
   if (ref.rows() == position_size && ref.cols() == N) {
-    for (int j = 0; j < N; ++j) reference_.template segment<3>(3 * j) = ref.col(j);
+    for (int j = 0; j < N; ++j) {
+      for (int a = 0; a < position_size; ++a) reference_(position_size * j + a) = ref(a, j);
+    }
   } else if (ref.rows() == position_size * N && ref.cols() == 1) {
     for (int i = 0; i < position_size * N; ++i) reference_(i) = ref(i, 0);
   } else {
@@ -304,19 +368,39 @@ bool Planner<N, Scalar, MaxObstacles>::loadReference(const Eigen::MatrixBase<Der
 }
 
 // f = F_x x̄₀ + F_r Y_d + F_u u_prev (eq. 11 differentiated; see cost.hpp).
-template <int N, typename Scalar, int MaxObstacles>
-void Planner<N, Scalar, MaxObstacles>::fillGradient(const StateVector& x0) {
-  gradient_.noalias() = cost_.gradient_from_state * x0;
-  gradient_.noalias() += cost_.gradient_from_reference * reference_;
-  gradient_.noalias() += cost_.gradient_from_previous_input * previous_input_;
+// Per axis: f_j = 2q Σ_{i ≥ j} φ_{i−j} (p + (i+1)h v − y_i), less 2s·u_prev at
+// j = 0. False when it overflows.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+bool Planner<N, Scalar, MaxObstacles, MaxRows>::fillGradient(const StateVector& x0) {
+  if (full_) {
+    gradient_.head(num_inputs).noalias() = full_->from_state * x0;
+    gradient_.head(num_inputs).noalias() += full_->from_reference * reference_;
+    gradient_.head(num_inputs).noalias() += full_->from_previous_input * previous_input_;
+  } else {
+    const Scalar h = config_.sampling_time;
+    for (int a = 0; a < input_size; ++a) {
+      for (int i = 0; i < N; ++i) {
+        points_(a, i) = x0(a) + Scalar(i + 1) * h * x0(3 + a) - reference_(position_size * i + a);
+      }
+      const Scalar weight = Scalar(2) * config_.tracking_weight(a);
+      for (int j = 0; j < N; ++j) {
+        Scalar sum = Scalar(0);
+        for (int i = j; i < N; ++i) sum += phi(i - j) * points_(a, i);
+        gradient_(input_size * j + a) = weight * sum;
+      }
+      gradient_(a) -= Scalar(2) * config_.input_change_weight(a) * previous_input_(a);
+    }
+  }
+  gradient_(slack) = Scalar(0);
+  return detail::allFinite(gradient_);
 }
 
 // The point at which each current sample's row is linearised: the previous
 // plan at the same absolute time (ŷ[i|k] ↔ ŷ[i+1|k−1]); beyond the previous
 // horizon, its last state extrapolated one step at constant velocity; before
 // any plan, the unforced prediction C A^i x̄₀.
-template <int N, typename Scalar, int MaxObstacles>
-void Planner<N, Scalar, MaxObstacles>::linearisationPoints(const StateVector& x0) {
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+void Planner<N, Scalar, MaxObstacles, MaxRows>::linearisationPoints(const StateVector& x0) {
   const Scalar h = config_.sampling_time;
   for (int i = 1; i <= N; ++i) {
     if (!has_plan_) {
@@ -330,18 +414,32 @@ void Planner<N, Scalar, MaxObstacles>::linearisationPoints(const StateVector& x0
   }
 }
 
-template <int N, typename Scalar, int MaxObstacles>
-Position<Scalar> Planner<N, Scalar, MaxObstacles>::centreAt(int obstacle, int sample) const {
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+Position<Scalar> Planner<N, Scalar, MaxObstacles, MaxRows>::centreAt(int obstacle,
+                                                                     int sample) const {
   const auto& ob = obstacles_[static_cast<std::size_t>(obstacle)];
   return ob.centre + (Scalar(sample) * config_.sampling_time) * ob.velocity;
 }
 
+// For one obstacle (−1: the largest), scaled by its radius of at least 1 m.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+Scalar Planner<N, Scalar, MaxObstacles, MaxRows>::surfaceTolerance(int obstacle) const {
+  Scalar radius = Scalar(1);
+  for (int o = 0; o < num_obstacles_; ++o) {
+    if (obstacle < 0 || o == obstacle) {
+      radius = std::max(radius, obstacles_[static_cast<std::size_t>(o)].radius);
+    }
+  }
+  return detail::surfaceTolerancePerMetre<Scalar>() * radius;
+}
+
 // Appends the row nᵀ(ŷ[i|k] − Oᵢ) ≥ r with ŷ[i|k] = C A^i x̄₀ + Φᵢ Û (eq. 14):
-// a = nᵀΦᵢ (only the first 3i inputs reach sample i), lA = r + nᵀ(Oᵢ − C A^i x̄₀).
-template <int N, typename Scalar, int MaxObstacles>
-bool Planner<N, Scalar, MaxObstacles>::addRow(int obstacle, int sample,
-                                              const Position<Scalar>& point,
-                                              const StateVector& x0) {
+// a = nᵀΦᵢ, entry φ_{i−1−j}·n at input j < i, and lA = r + nᵀ(Oᵢ − C A^i x̄₀);
+// its direction H⁻¹aᵀ from the stored H⁻¹Φᵀ.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+bool Planner<N, Scalar, MaxObstacles, MaxRows>::addRow(int obstacle, int sample,
+                                                       const Position<Scalar>& point,
+                                                       const StateVector& x0) {
   if (result_.num_rows >= max_rows) {
     row_overflow_ = true;
     return false;
@@ -352,52 +450,64 @@ bool Planner<N, Scalar, MaxObstacles>::addRow(int obstacle, int sample,
   const Position<Scalar> fallback = x0.template head<3>() - centre;
   Position<Scalar> normal;
   tangentNormal(point, centre, fallback, normal);
-  const int first_row = position_size * (sample - 1);
   rows_t_.col(k).setZero();
-  for (int c = 0; c < input_size * sample; ++c) {
-    rows_t_(c, k) = normal.dot(prediction_.position_from_input.template block<position_size, 1>(
-        first_row, c));
+  for (int j = 0; j < sample; ++j) {
+    rows_t_.col(k).template segment<input_size>(input_size * j) = phi(sample - 1 - j) * normal;
   }
   const Position<Scalar> free_position =
-      prediction_.position_from_state.template middleRows<position_size>(first_row) * x0;
+      x0.template head<3>() + (Scalar(sample) * config_.sampling_time) * x0.template tail<3>();
   row_lower_(k) = obstacles_[static_cast<std::size_t>(obstacle)].radius +
                   normal.dot(centre - free_position);
-  row_directions_.col(k).noalias() =
-      hinv_phi_t_.middleCols(first_row, position_size) * normal;
+  if (full_) {
+    hard_directions_.col(k).head(num_inputs).noalias() =
+        full_->hinv_phi_t.middleCols(input_size * (sample - 1), input_size) * normal;
+  } else {
+    for (int j = 0; j < N; ++j) {
+      for (int a = 0; a < input_size; ++a) {
+        hard_directions_(input_size * j + a, k) =
+            normal(a) * axis_hinv_phi_t_(j, a * N + sample - 1);
+      }
+    }
+  }
   result_.rows[static_cast<std::size_t>(k)] = ObstacleRowInfo{obstacle, sample};
   ++result_.num_rows;
   return true;
 }
 
 // Rows from the previous plan (eq. 12): a sample within radius + margin of a
-// centre gets one; the first-collision policy keeps only the earliest.
-template <int N, typename Scalar, int MaxObstacles>
-int Planner<N, Scalar, MaxObstacles>::collectRows(const StateVector& x0) {
-  const Scalar reach = config_.activation_margin;
-  for (int o = 0; o < num_obstacles_; ++o) {
-    const Scalar radius = obstacles_[static_cast<std::size_t>(o)].radius;
-    for (int i = 1; i <= N; ++i) {
-      const Position<Scalar> point = points_.col(i - 1);
-      if ((point - centreAt(o, i)).norm() >= radius + reach) continue;
-      addRow(o, i, point, x0);
-      if (config_.row_policy == ObstacleRowPolicy::FirstCollision) break;
+// centre gets one; the first-collision policy keeps only each sphere's
+// earliest. Sample by sample, so that when the capacity runs out the rows
+// kept are the earliest samples', whichever sphere they belong to.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+void Planner<N, Scalar, MaxObstacles, MaxRows>::collectRows(const StateVector& x0) {
+  std::array<bool, static_cast<std::size_t>(MaxObstacles)> has_row{};
+  for (int i = 1; i <= N; ++i) {
+    const Position<Scalar> point = points_.col(i - 1);
+    for (int o = 0; o < num_obstacles_; ++o) {
+      const auto& ob = obstacles_[static_cast<std::size_t>(o)];
+      if (config_.row_policy == ObstacleRowPolicy::FirstCollision &&
+          has_row[static_cast<std::size_t>(o)]) {
+        continue;
+      }
+      if (detail::safeNorm(point - centreAt(o, i)) >= ob.radius + config_.activation_margin) {
+        continue;
+      }
+      if (addRow(o, i, point, x0)) has_row[static_cast<std::size_t>(o)] = true;
     }
   }
-  return result_.num_rows;
 }
 
 // Rows for samples of the current plan that are inside a sphere, linearised
-// at those samples. Returns how many were added.
-template <int N, typename Scalar, int MaxObstacles>
-int Planner<N, Scalar, MaxObstacles>::addRowsForIntrusions(const StateVector& x0) {
+// at those samples, earliest samples first. Returns how many were added.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+int Planner<N, Scalar, MaxObstacles, MaxRows>::addRowsForIntrusions(const StateVector& x0) {
   int added = 0;
-  for (int o = 0; o < num_obstacles_; ++o) {
-    const Scalar radius = obstacles_[static_cast<std::size_t>(o)].radius;
-    for (int i = 1; i <= N; ++i) {
-      const Position<Scalar> point = result_.predicted_states.col(i - 1).template head<3>();
-      if ((point - centreAt(o, i)).norm() - radius >= -detail::intrusionTolerance<Scalar>()) {
-        continue;
-      }
+  for (int i = 1; i <= N; ++i) {
+    const Position<Scalar> point = result_.predicted_states.col(i - 1).template head<3>();
+    for (int o = 0; o < num_obstacles_; ++o) {
+      const Scalar depth =
+          obstacles_[static_cast<std::size_t>(o)].radius - detail::safeNorm(point - centreAt(o, i));
+      if (depth <= surfaceTolerance(o)) continue;
       if (!addRow(o, i, point, x0)) return added;
       ++added;
     }
@@ -405,14 +515,14 @@ int Planner<N, Scalar, MaxObstacles>::addRowsForIntrusions(const StateVector& x0
   return added;
 }
 
-template <int N, typename Scalar, int MaxObstacles>
-Scalar Planner<N, Scalar, MaxObstacles>::clearance() const {
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+Scalar Planner<N, Scalar, MaxObstacles, MaxRows>::clearance() const {
   Scalar least = std::numeric_limits<Scalar>::infinity();
   for (int o = 0; o < num_obstacles_; ++o) {
     const Scalar radius = obstacles_[static_cast<std::size_t>(o)].radius;
     for (int i = 1; i <= N; ++i) {
-      const Scalar d =
-          (result_.predicted_states.col(i - 1).template head<3>() - centreAt(o, i)).norm();
+      const Scalar d = detail::safeNorm(result_.predicted_states.col(i - 1).template head<3>() -
+                                        centreAt(o, i));
       least = std::min(least, d - radius);
     }
   }
@@ -420,9 +530,9 @@ Scalar Planner<N, Scalar, MaxObstacles>::clearance() const {
 }
 
 // x̂ᵢ₊₁ = A x̂ᵢ + B ûᵢ from x̄₀: the plan's states, O(N) rather than B'Û.
-template <int N, typename Scalar, int MaxObstacles>
-void Planner<N, Scalar, MaxObstacles>::rollOut(const StateVector& x0,
-                                               const InputsVector& inputs) {
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+void Planner<N, Scalar, MaxObstacles, MaxRows>::rollOut(const StateVector& x0,
+                                                        const QpVector& inputs) {
   StateVector x = x0;
   for (int i = 0; i < N; ++i) {
     x = stepModel<Scalar>(x, inputs.template segment<3>(3 * i), config_.sampling_time);
@@ -430,94 +540,93 @@ void Planner<N, Scalar, MaxObstacles>::rollOut(const StateVector& x0,
   }
 }
 
-// The step QP (eq. 19) with hard rows. With `warm`, starts from the last
-// active set moved one stage forward (the receding horizon), rows assumed active.
-template <int N, typename Scalar, int MaxObstacles>
-bool Planner<N, Scalar, MaxObstacles>::solveHard(bool warm) {
+// The step QP (eq. 19) over (Û, s). Hard: s has no price and no part in
+// the rows, so s = 0. Soft: min ½ÛᵀHÛ + fᵀÛ + ½ w s² + ρ s with every row
+// relaxed to aÛ + s ≥ lA; with ρ above the rows' multipliers the penalty is
+// exact, so a feasible hard QP gives s = 0 and the same Û. H is
+// blockdiag(H, w), so the directions are (H⁻¹aᵀ, 1/w). Each solve may use
+// what is left of the step's budget.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+QpStatus Planner<N, Scalar, MaxObstacles, MaxRows>::solve(bool soft, bool warm) {
   const int m = result_.num_rows;
-  if (warm) {
-    const auto& last = hard_.activeSet();
-    const bool same_step = result_.qp_solves > 0;
-    if (same_step) {
-      // A refinement: the rows so far keep their sides, new ones start active.
-      warm_.head(num_inputs) = last.head(num_inputs);
-      for (int k = 0; k < max_rows; ++k) {
-        const bool known = k < hard_.numRows();
-        warm_(num_inputs + k) = k >= m ? static_cast<signed char>(0)
-                                : known ? last(num_inputs + k)
-                                        : static_cast<signed char>(QpSide::Lower);
-      }
-    } else {
-      // A new step: bounds move one stage forward (the last stage repeats);
-      // a row takes the side its predecessor at the same absolute time had.
-      for (int i = 0; i < num_inputs; ++i) {
-        warm_(i) = last(i < num_inputs - input_size ? i + input_size : i);
-      }
-      for (int k = 0; k < max_rows; ++k) warm_(num_inputs + k) = 0;
-      for (int k = 0; k < m; ++k) {
-        const ObstacleRowInfo& row = result_.rows[static_cast<std::size_t>(k)];
-        for (int j = 0; j < last_num_rows_; ++j) {
-          const ObstacleRowInfo& before = last_rows_[static_cast<std::size_t>(j)];
-          if (before.obstacle == row.obstacle && before.sample == row.sample + 1) {
-            warm_(num_inputs + k) = last_row_sides_[static_cast<std::size_t>(j)];
-          }
+  gradient_(slack) = soft ? config_.slack_penalty : Scalar(0);
+  rows_t_.row(slack).head(m).setConstant(soft ? Scalar(1) : Scalar(0));
+  hard_directions_.row(slack).head(m).setConstant(soft ? Scalar(1) / config_.slack_weight
+                                                       : Scalar(0));
+  QpStatus status = QpStatus::IterationLimit;
+  if (remaining_ > 0) {
+    if (warm) setWarmStart(result_.qp_solves > 0);
+    qp_.settings = config_.qp;
+    if (qp_.settings.max_iterations == 0 || qp_.settings.max_iterations > remaining_) {
+      qp_.settings.max_iterations = remaining_;
+    }
+    status = qp_.solveWithDirections(gradient_, lower_, upper_, rows_t_.leftCols(m).transpose(),
+                                     row_lower_.head(m), row_upper_.head(m),
+                                     hard_directions_.leftCols(m));
+    remaining_ -= qp_.info().iterations;
+    result_.active_set_changes += qp_.info().iterations;
+    ++result_.qp_solves;
+    result_.qp = qp_.info();
+  }
+  (soft ? result_.soft_qp : result_.hard_qp) = status;
+  if (status == QpStatus::Optimal) inputs_ = qp_.solution();
+  return status;
+}
+
+// A refinement keeps the rows' sides so far, new rows start active. A new
+// step moves the bounds one stage forward (the receding horizon; the last
+// stage repeats) and gives a row the side its predecessor at the same
+// absolute time had.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+void Planner<N, Scalar, MaxObstacles, MaxRows>::setWarmStart(bool same_step) {
+  const auto& last = qp_.activeSet();
+  const int m = result_.num_rows;
+  if (same_step) {
+    warm_.head(qp_vars) = last.head(qp_vars);
+    for (int k = 0; k < max_rows; ++k) {
+      const bool known = k < qp_.numRows();
+      warm_(qp_vars + k) = k >= m ? static_cast<signed char>(0)
+                           : known ? last(qp_vars + k)
+                                   : static_cast<signed char>(QpSide::Lower);
+    }
+  } else {
+    for (int i = 0; i < num_inputs; ++i) {
+      warm_(i) = last(i < num_inputs - input_size ? i + input_size : i);
+    }
+    warm_(slack) = 0;
+    for (int k = 0; k < max_rows; ++k) warm_(qp_vars + k) = 0;
+    for (int k = 0; k < m; ++k) {
+      const ObstacleRowInfo& row = result_.rows[static_cast<std::size_t>(k)];
+      for (int j = 0; j < last_num_rows_; ++j) {
+        const ObstacleRowInfo& before = last_rows_[static_cast<std::size_t>(j)];
+        if (before.obstacle == row.obstacle && before.sample == row.sample + 1) {
+          warm_(qp_vars + k) = last_row_sides_[static_cast<std::size_t>(j)];
         }
       }
     }
-    hard_.setWarmStart(warm_);
   }
-  const QpStatus status =
-      hard_.solveWithDirections(gradient_, lower_, upper_, rows_t_.leftCols(m).transpose(),
-                                row_lower_.head(m), row_upper_.head(m), row_directions_.leftCols(m));
-  ++result_.qp_solves;
-  result_.qp = hard_.info();
-  if (status != QpStatus::Optimal) return false;
-  inputs_ = hard_.solution();
-  return true;
+  qp_.setWarmStart(warm_);
 }
 
-// The soft QP over (Û, s): min ½ÛᵀHÛ + fᵀÛ + ½ w s² + ρ s with every row
-// relaxed to aÛ + s ≥ lA and s ≥ 0. With ρ above the rows' multipliers the
-// penalty is exact: a feasible hard QP gives s = 0 and the same Û.
-template <int N, typename Scalar, int MaxObstacles>
-bool Planner<N, Scalar, MaxObstacles>::solveSoft() {
-  const int m = result_.num_rows;
-  soft_gradient_.head(num_inputs) = gradient_;
-  soft_gradient_(num_inputs) = config_.slack_penalty;
-  soft_rows_t_.topLeftCorner(num_inputs, m) = rows_t_.leftCols(m);
-  soft_rows_t_.row(num_inputs).head(m).setConstant(Scalar(1));
-  // H_soft = blockdiag(H, w), so H_soft⁻¹[a 1]ᵀ = (H⁻¹aᵀ, 1/w).
-  soft_directions_.topLeftCorner(num_inputs, m) = row_directions_.leftCols(m);
-  soft_directions_.row(num_inputs).head(m).setConstant(Scalar(1) / config_.slack_weight);
-  const QpStatus status =
-      soft_.solveWithDirections(soft_gradient_, soft_lower_, soft_upper_,
-                                soft_rows_t_.leftCols(m).transpose(), row_lower_.head(m),
-                                row_upper_.head(m), soft_directions_.leftCols(m));
-  ++result_.qp_solves;
-  result_.qp = soft_.info();
-  if (status != QpStatus::Optimal) return false;
-  inputs_ = soft_.solution().head(num_inputs);
-  return true;
-}
-
-template <int N, typename Scalar, int MaxObstacles>
-void Planner<N, Scalar, MaxObstacles>::usePreviousPlan() {
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+void Planner<N, Scalar, MaxObstacles, MaxRows>::usePreviousPlan() {
   result_.fallback = Fallback::PreviousPlan;
   inputs_.head(num_inputs - input_size) = plan_inputs_.tail(num_inputs - input_size);
-  inputs_.template tail<input_size>() = plan_inputs_.template tail<input_size>();
+  inputs_.template segment<input_size>(num_inputs - input_size) =
+      plan_inputs_.template tail<input_size>();
 }
 
 // Braking: u = clamp(−v / braking_time) held over the horizon.
-template <int N, typename Scalar, int MaxObstacles>
-void Planner<N, Scalar, MaxObstacles>::brake(const StateVector& state) {
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+void Planner<N, Scalar, MaxObstacles, MaxRows>::brake(const StateVector& state) {
   result_.fallback = Fallback::Braking;
   const InputVector u = clampInput(-state.template tail<3>() / config_.braking_time);
   for (int i = 0; i < N; ++i) inputs_.template segment<3>(3 * i) = u;
 }
 
-template <int N, typename Scalar, int MaxObstacles>
-typename Planner<N, Scalar, MaxObstacles>::InputVector
-Planner<N, Scalar, MaxObstacles>::clampInput(const InputVector& u) const {
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+typename Planner<N, Scalar, MaxObstacles, MaxRows>::InputVector
+Planner<N, Scalar, MaxObstacles, MaxRows>::clampInput(const InputVector& u) const {
   InputVector out;
   for (int a = 0; a < 3; ++a) {
     const Scalar lo = std::isfinite(config_.input_lower(a)) ? config_.input_lower(a) : Scalar(0);
@@ -529,8 +638,8 @@ Planner<N, Scalar, MaxObstacles>::clampInput(const InputVector& u) const {
 }
 
 // Publishes the plan and remembers what the next step needs.
-template <int N, typename Scalar, int MaxObstacles>
-void Planner<N, Scalar, MaxObstacles>::finishStep(const StateVector& x0) {
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+void Planner<N, Scalar, MaxObstacles, MaxRows>::finishStep(const StateVector& x0) {
   // Clamp every input into the bounds: a QP answer is already inside up to
   // its tolerance; a fallback plan is made so here.
   for (int i = 0; i < N; ++i) {
@@ -545,10 +654,10 @@ void Planner<N, Scalar, MaxObstacles>::finishStep(const StateVector& x0) {
   for (int k = 0; k < result_.num_rows; ++k) {
     last_rows_[static_cast<std::size_t>(k)] = result_.rows[static_cast<std::size_t>(k)];
     last_row_sides_[static_cast<std::size_t>(k)] =
-        result_.fallback == Fallback::None ? hard_.activeSet()(num_inputs + k)
+        result_.fallback == Fallback::None ? qp_.activeSet()(qp_vars + k)
                                            : static_cast<signed char>(0);
   }
-  plan_inputs_ = inputs_;
+  plan_inputs_ = inputs_.head(num_inputs);
   plan_states_ = result_.predicted_states;
   has_plan_ = true;
   smoother_.remember(result_.predicted_states.col(0));

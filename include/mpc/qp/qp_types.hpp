@@ -4,6 +4,8 @@
 // the exact acceptance tests behind each status.
 #pragma once
 
+#include <mpc/detail/ieee_guard.hpp>
+
 #include <limits>
 
 namespace mpc {
