@@ -1,12 +1,23 @@
 #!/usr/bin/env bash
 # Installs the Debian packages needed to build, test and run mpc, if any are
 # missing. Used by cmake/run-tests.sh and cmake/run-example.sh; can be run on
-# its own (bash cmake/install-deps.sh) or sourced (defines mpc_install_deps).
+# its own (bash cmake/install-deps.sh) or sourced (defines mpc_install_deps,
+# which installs MPC_DEB_PACKAGES).
+#
+# Optional lists, named on the command line instead of the default one:
+#   bash cmake/install-deps.sh mcu           the bare-metal cross toolchain
+#                                            and QEMU (cmake/run-mcu.sh)
+#   bash cmake/install-deps.sh default mcu   both
 
 MPC_DEB_PACKAGES=(
   cmake g++ make
   libeigen3-dev catch2 libbenchmark-dev libcli11-dev nlohmann-json3-dev
   gnuplot-nox
+)
+
+MPC_DEB_PACKAGES_MCU=(
+  gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib
+  qemu-system-arm
 )
 
 mpc_install_deps() {
@@ -43,5 +54,16 @@ mpc_install_deps() {
 # Run directly rather than sourced: do the installation.
 if [ "${BASH_SOURCE[0]}" = "$0" ]; then
   set -euo pipefail
+  if [ $# -gt 0 ]; then
+    selected=()
+    for list in "$@"; do
+      case "$list" in
+        default) selected+=("${MPC_DEB_PACKAGES[@]}") ;;
+        mcu) selected+=("${MPC_DEB_PACKAGES_MCU[@]}") ;;
+        *) echo "install-deps: unknown package list '$list' (default, mcu)" >&2; exit 2 ;;
+      esac
+    done
+    MPC_DEB_PACKAGES=("${selected[@]}")
+  fi
   mpc_install_deps
 fi

@@ -278,7 +278,7 @@ TEST_CASE("QP trust: every exit leaves a finite x and a distinct status", "[qp][
   solver.settings.max_iterations = needed - 1;
   CHECK(qptest::solveWith(solver, qp) == QpStatus::IterationLimit);
   CHECK(solver.solution().allFinite());
-  CHECK(solver.info().iterations == needed);
+  CHECK(solver.info().iterations == needed - 1);  // the changes made, never more than the cap
   CHECK(std::string(mpc::toString(QpStatus::RebuildLimit)) != mpc::toString(QpStatus::IterationLimit));
 }
 

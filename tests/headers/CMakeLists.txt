@@ -51,3 +51,20 @@ mpc_set_warnings(mpc_header_checks_noexcept)
 target_compile_options(mpc_header_checks_noexcept PRIVATE -fno-exceptions -fno-rtti)
 
 add_dependencies(mpc_header_checks mpc_header_checks_strict mpc_header_checks_noexcept)
+
+# A float planner and the attitude map, instantiated, stepped and run under
+# -fno-exceptions -fno-rtti (a CTest test, label headers).
+add_executable(mpc_flight_noexcept flight_noexcept.cpp)
+target_link_libraries(mpc_flight_noexcept PRIVATE mpc::mpc)
+mpc_set_warnings(mpc_flight_noexcept)
+target_compile_options(mpc_flight_noexcept PRIVATE -fno-exceptions -fno-rtti)
+add_test(NAME headers.flight_noexcept COMMAND mpc_flight_noexcept)
+set_tests_properties(headers.flight_noexcept PROPERTIES LABELS headers)
+
+# -ffast-math would remove every NaN guard: the headers refuse to compile.
+add_test(NAME headers.fast_math_refused
+         COMMAND "${CMAKE_CXX_COMPILER}" -std=c++17 -ffast-math -fsyntax-only
+                 -I "${PROJECT_SOURCE_DIR}/include" -isystem "${EIGEN3_INCLUDE_DIR}"
+                 -x c++ "${PROJECT_SOURCE_DIR}/include/mpc/mpc.hpp")
+set_tests_properties(headers.fast_math_refused PROPERTIES
+                     LABELS headers PASS_REGULAR_EXPRESSION "needs IEEE NaN/Inf semantics")

@@ -340,6 +340,7 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::step(
       status = budget ? PlannerStatus::BudgetExhausted : PlannerStatus::PreviousPlanUsed;
     } else {
       brake(x0);
+      plan_reuses_ = 0;  // the braking plan is fresh
       status = budget ? PlannerStatus::BudgetExhausted : PlannerStatus::Braking;
     }
   }

@@ -139,7 +139,11 @@ class QpCore {
   void setMultipliers();
   QpStatus iterate();
   QpStatus finish(QpStatus status);
-  bool countIteration() { return ++info_.iterations <= iteration_limit_; }
+  bool countIteration() {  // info_.iterations counts the changes made, never more
+    if (info_.iterations >= iteration_limit_) return false;
+    ++info_.iterations;
+    return true;
+  }
   void noteStep(Scalar length) {
     if (length > Scalar(0)) return;
     if (++degenerate_steps_ > n_ + m_) smallest_index_rule_ = true;
