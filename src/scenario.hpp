@@ -89,7 +89,7 @@ struct StepRecord {
   bool fed_near_obstacle = false;  ///< APS overridden: measurement fed near a sphere
   int obstacle_rows = 0;
   double obstacle_distance = 0.0;  ///< min over obstacles of ‖p(kh) − O‖ (inf if none)
-  int qp_iterations = 0;
+  int qp_iterations = 0;  ///< active-set changes of all the step's QP solves (the budget's unit)
   int qp_solves = 0;
   double solve_us = 0.0;
   PlannerStatus status = PlannerStatus::NotRun;

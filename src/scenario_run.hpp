@@ -125,7 +125,7 @@ RunResult runWithHorizon(const Scenario& scenario, const RunOptions& options,
     rec.fed_measured = result.smoothing.fed_measured;
     rec.fed_near_obstacle = result.smoothing.near_obstacle;
     rec.obstacle_rows = result.num_rows;
-    rec.qp_iterations = result.qp.iterations;
+    rec.qp_iterations = result.active_set_changes;
     rec.qp_solves = result.qp_solves;
     rec.fallback = result.fallback;
     rec.obstacle_distance = std::numeric_limits<double>::infinity();

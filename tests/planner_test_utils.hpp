@@ -8,7 +8,9 @@
 #include <mpc/planner.hpp>
 
 #include <Eigen/Core>
+#include <Eigen/QR>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -178,6 +180,106 @@ VectorX stack(const Eigen::MatrixBase<Derived>& ref) {
   VectorX v(ref.size());
   for (Eigen::Index j = 0; j < ref.cols(); ++j) v.segment<3>(3 * j) = ref.col(j);
   return v;
+}
+
+/// An independent KKT check of a step's hard QP at the published plan, in
+/// long double: the QP rebuilt from Planner::lastQp() and hessian(); the
+/// constraints within `active_tolerance` of a side taken as active; and
+/// sign-correct multipliers for them sought by non-negative least squares
+/// (Lawson–Hanson), so a plan passes exactly when such multipliers make
+/// Hx + f vanish. Relative measures: primal violation over (1 + |a|ᵀ|x| +
+/// |limit|), stationarity residual over (1 + ‖|H||x|‖∞ + ‖f‖∞).
+struct StepKkt {
+  double primal = 0.0;
+  double stationarity = 0.0;
+  int active = 0;
+};
+
+template <typename PlannerType>
+StepKkt stepKkt(const PlannerType& planner, double active_tolerance) {
+  using Real = long double;
+  using MatrixR = Eigen::Matrix<Real, Eigen::Dynamic, Eigen::Dynamic>;
+  using VectorR = Eigen::Matrix<Real, Eigen::Dynamic, 1>;
+  const auto qp = planner.lastQp();
+  const int n = static_cast<int>(qp.gradient.size());
+  const int m = static_cast<int>(qp.rows.rows());
+  const MatrixR h = Eigen::MatrixXd(planner.hessian()).cast<Real>();
+  const VectorR f = qp.gradient.template cast<Real>();
+  const auto& plan = planner.result().planned_inputs;
+  VectorR x(n);
+  for (int i = 0; i < n; ++i) x(i) = static_cast<Real>(plan(i % 3, i / 3));
+  StepKkt out;
+  // Active sides, as columns σ·normal (σ = +1 upper, −1 lower).
+  MatrixR e(n, n + m);
+  int k = 0;
+  const auto consider = [&](const VectorR& normal, Real value, Real lower, Real upper) {
+    const Real scale = 1 + (normal.cwiseAbs().array() * x.cwiseAbs().array()).sum();
+    const Real low = std::isfinite(static_cast<double>(lower)) ? (lower - value) / (scale + std::abs(lower)) : Real(-1);
+    const Real high = std::isfinite(static_cast<double>(upper)) ? (value - upper) / (scale + std::abs(upper)) : Real(-1);
+    out.primal = std::max(out.primal, static_cast<double>(std::max({low, high, Real(0)})));
+    if (low >= -active_tolerance) e.col(k++) = -normal;
+    else if (high >= -active_tolerance) e.col(k++) = normal;
+  };
+  for (int i = 0; i < n; ++i) {
+    consider(VectorR::Unit(n, i), x(i), static_cast<Real>(qp.lower(i)), static_cast<Real>(qp.upper(i)));
+  }
+  for (int r = 0; r < m; ++r) {
+    const VectorR a = qp.rows.row(r).transpose().template cast<Real>();
+    consider(a, a.dot(x), static_cast<Real>(qp.row_lower(r)), static_cast<Real>(qp.row_upper(r)));
+  }
+  out.active = k;
+  // NNLS: min ‖E z − b‖ over z ≥ 0 with b = −(Hx + f).
+  const VectorR b = -(h * x + f);
+  const MatrixR cols = e.leftCols(k);
+  VectorR z = VectorR::Zero(k);
+  std::vector<bool> passive(static_cast<std::size_t>(k), false);
+  const auto solvePassive = [&](VectorR& s) {
+    std::vector<int> idx;
+    for (int j = 0; j < k; ++j) if (passive[static_cast<std::size_t>(j)]) idx.push_back(j);
+    s = VectorR::Zero(k);
+    if (idx.empty()) return;
+    MatrixR ep(n, static_cast<Eigen::Index>(idx.size()));
+    for (std::size_t j = 0; j < idx.size(); ++j) ep.col(static_cast<Eigen::Index>(j)) = cols.col(idx[j]);
+    const VectorR sp = ep.colPivHouseholderQr().solve(b);
+    for (std::size_t j = 0; j < idx.size(); ++j) s(idx[j]) = sp(static_cast<Eigen::Index>(j));
+  };
+  const Real scale = 1 + (h.cwiseAbs() * x.cwiseAbs()).cwiseAbs().maxCoeff() + f.cwiseAbs().maxCoeff();
+  for (int outer = 0; outer < 3 * k + 3; ++outer) {
+    const VectorR w = cols.transpose() * (b - cols * z);
+    int best = -1;
+    for (int j = 0; j < k; ++j) {
+      if (!passive[static_cast<std::size_t>(j)] && w(j) > Real(1e-14) * scale &&
+          (best < 0 || w(j) > w(best))) {
+        best = j;
+      }
+    }
+    if (best < 0) break;
+    passive[static_cast<std::size_t>(best)] = true;
+    for (int inner = 0; inner < 3 * k + 3; ++inner) {
+      VectorR s;
+      solvePassive(s);
+      bool positive = true;
+      Real alpha = 1;
+      for (int j = 0; j < k; ++j) {
+        if (!passive[static_cast<std::size_t>(j)] || s(j) > 0) continue;
+        positive = false;
+        alpha = std::min(alpha, z(j) / (z(j) - s(j)));
+      }
+      if (positive) {
+        z = s;
+        break;
+      }
+      z += alpha * (s - z);
+      for (int j = 0; j < k; ++j) {
+        if (passive[static_cast<std::size_t>(j)] && z(j) <= 0) {
+          passive[static_cast<std::size_t>(j)] = false;
+          z(j) = 0;
+        }
+      }
+    }
+  }
+  out.stationarity = static_cast<double>((cols * z - b).cwiseAbs().maxCoeff() / scale);
+  return out;
 }
 
 }  // namespace plantest

@@ -5,6 +5,7 @@
 // of reference, and the attitude map at extreme but valid settings.
 
 #include "planner_test_utils.hpp"
+#include "scenario.hpp"
 
 #include <mpc/attitude_thrust_map.hpp>
 #include <mpc/planner.hpp>
@@ -224,5 +225,43 @@ TEST_CASE("planner flight: a near-DBL_MAX horizontal request still respects max_
     const double tilt = std::acos(std::cos(out.roll) * std::cos(out.pitch));
     CHECK(tilt <= s.max_tilt + 1e-12);
     CHECK(out.thrust <= s.max_thrust);
+  }
+}
+
+TEST_CASE("planner flight: every step QP of the paper's scenarios passes an independent KKT check",
+          "[planner][flight][kkt]") {
+  for (const char* name : {"obstacle", "aps-vs-cps", "full"}) {
+    const auto scenario = mpc::sim::makeScenario(name);
+    REQUIRE(scenario);
+    for (auto policy : {mpc::ObstacleRowPolicy::EveryCollision, mpc::ObstacleRowPolicy::FirstCollision}) {
+      mpc::PlannerConfig<double> config;
+      config.row_policy = policy;
+      auto planner = std::make_unique<mpc::Planner<20>>(config);
+      REQUIRE(planner->setObstacles(scenario->obstacles) == mpc::PlannerStatus::Success);
+      mpc::State<double> x = scenario->start;
+      const mpc::Lemniscate<double> path;
+      Eigen::Matrix<double, 3, 20> ref;
+      int checked = 0, with_rows = 0;
+      for (int k = 0; k < scenario->steps; ++k) {
+        CAPTURE(name, mpc::toString(policy), k);
+        mpc::sampleHorizon(path, 0.2 * k, 0.2, ref);
+        planner->step(x, ref);
+        const auto& r = planner->result();
+        if (r.fallback == mpc::Fallback::None) {
+          const plantest::StepKkt kkt = plantest::stepKkt(*planner, 1e-8);
+          CHECK(kkt.primal <= 1e-8);
+          CHECK(kkt.stationarity <= 1e-8);
+          ++checked;
+          with_rows += r.num_rows > 0;
+        }
+        mpc::Input<double> u = r.command;
+        for (const auto& d : scenario->disturbances) {
+          if (d.step == k) u += d.acceleration;
+        }
+        x = mpc::stepModel<double>(x, u, 0.2);
+      }
+      CHECK(checked >= 90);
+      CHECK(with_rows >= 20);
+    }
   }
 }

@@ -93,7 +93,7 @@ struct Counts {
   std::map<std::string, int> fallback_kinds;
   // Failures (must stay 0), with the first one described.
   int non_finite = 0, out_of_bounds = 0, inconsistent_plan = 0, clean_intrusions = 0,
-      centre_mismatch = 0, clearance_mismatch = 0;
+      centre_mismatch = 0, clearance_mismatch = 0, kkt_failures = 0, kkt_checked = 0;
   std::string first_failure;
   void fail(int& counter, const std::string& what) {
     if (counter++ == 0 && first_failure.empty()) first_failure = what;
@@ -223,6 +223,18 @@ void runOnce(Planner20& planner, int config_index, unsigned seed, const Harshnes
       counts.fail(counts.clearance_mismatch, at + ": result().min_clearance differs");
     }
     if (mpc::isClean(status)) ++counts.clean_steps;
+    // Every third QP answer, judged independently (long-double NNLS on the
+    // active set at the published plan).
+    if (res.fallback == mpc::Fallback::None && k % 3 == 0) {
+      const plantest::StepKkt kkt = plantest::stepKkt(planner, 1e-8);
+      ++counts.kkt_checked;
+      if (kkt.primal > 1e-8 || kkt.stationarity > 1e-8) {
+        std::ostringstream msg;
+        msg << at << ": step QP fails the KKT check (primal " << kkt.primal << ", stationarity "
+            << kkt.stationarity << ", " << kkt.active << " active)";
+        counts.fail(counts.kkt_failures, msg.str());
+      }
+    }
 
     // Plant: the model plus an occasional kick.
     Vector3 kick = Vector3::Zero();
@@ -298,6 +310,8 @@ void checkCounts(const Counts& counts, int runs) {
   CHECK(counts.centre_mismatch == 0);
   CHECK(counts.clearance_mismatch == 0);
   CHECK(counts.exact_clean_collisions == 0);
+  CHECK(counts.kkt_failures == 0);
+  CHECK(counts.kkt_checked > counts.steps / 10);
   // Most steps must be clean: a planner that always fell back would pass the rest.
   CHECK(counts.clean_steps > counts.steps / 2);
 }

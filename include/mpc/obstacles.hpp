@@ -5,6 +5,7 @@
 #include <mpc/model.hpp>
 
 #include <cmath>
+#include <limits>
 
 namespace mpc {
 
@@ -32,11 +33,17 @@ constexpr const char* toString(ObstacleRowPolicy policy) {
 }
 
 namespace detail {
-/// ‖v‖ without overflow or underflow in the squares: ‖v‖∞·‖v/‖v‖∞‖ (a
-/// sphere 2⁶⁰⁰ m away is 2⁶⁰⁰ m away, not infinitely far).
+/// ‖v‖ without overflow or underflow in the squares (a sphere 2⁶⁰⁰ m away
+/// is 2⁶⁰⁰ m away, not infinitely far): the plain norm when its square is
+/// comfortably normal and finite, else ‖v‖∞·‖v/‖v‖∞‖.
 template <typename Derived>
 typename Derived::Scalar safeNorm(const Eigen::MatrixBase<Derived>& v) {
   using Scalar = typename Derived::Scalar;
+  const Scalar squared = v.squaredNorm();
+  if (squared < std::numeric_limits<Scalar>::max() / Scalar(4) &&
+      squared > std::numeric_limits<Scalar>::min() * Scalar(4)) {
+    return std::sqrt(squared);
+  }
   const Scalar scale = v.cwiseAbs().maxCoeff();
   if (!(scale > Scalar(0)) || !std::isfinite(scale)) return scale;
   return scale * (v / scale).norm();

@@ -15,6 +15,8 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <limits>
 #include <sstream>
 #include <string>
@@ -41,6 +43,14 @@ class Bytes {
   std::size_t pos_ = 0;
 };
 
+/// A check named by `tag` is skipped when the environment variable
+/// MPC_PLANNER_FUZZ_SKIP lists it (comma-separated), so that a long run can
+/// look past a finding already known. Tags: nonfinite-plan.
+inline bool skipped(const char* tag) {
+  const char* list = std::getenv("MPC_PLANNER_FUZZ_SKIP");
+  return list != nullptr && std::strstr(list, tag) != nullptr;
+}
+
 template <typename Scalar>
 struct Limits {
   static constexpr bool is_float = std::is_same<Scalar, float>::value;
@@ -58,9 +68,7 @@ struct Limits {
 template <typename Scalar>
 Scalar mutate(Bytes& in, Scalar def) {
   using L = Limits<Scalar>;
-  const unsigned kind = in.byte();
-  if (kind < 128) return def;
-  switch ((kind - 128) % 16) {
+  switch (in.below(16)) {
     case 0: return Scalar(0);
     case 1: return L::nan();
     case 2: return L::inf();
@@ -106,27 +114,34 @@ mpc::PlannerConfig<Scalar> decodeConfig(Bytes& in) {
                             : mpc::ObstacleRowPolicy::EveryCollision;
   c.smoothing = flags & 2u ? mpc::SmoothingMode::Continuous : mpc::SmoothingMode::Asynchronous;
   c.aps_measured_near_obstacles = (flags & 4u) == 0;
-  const bool wild = (flags & 8u) != 0;  // touch the scalar fields at all
-  if (wild) {
-    switch (in.below(8)) {  // sampling time: tiny, huge, ordinary, invalid
-      case 0: c.sampling_time = L::tiny(); break;
-      case 1: c.sampling_time = Scalar(1e-9); break;
-      case 2: c.sampling_time = Scalar(L::is_float ? 1e15 : 1e100); break;
-      case 3: c.sampling_time = Scalar(1e3); break;
-      default: c.sampling_time = mutate(in, c.sampling_time);
-    }
-    for (int a = 0; a < 3; ++a) c.tracking_weight(a) = mutate(in, c.tracking_weight(a));
-    for (int a = 0; a < 3; ++a) c.input_weight(a) = mutate(in, c.input_weight(a));
-    for (int a = 0; a < 3; ++a) c.input_change_weight(a) = mutate(in, c.input_change_weight(a));
-    c.activation_margin = mutate(in, c.activation_margin);
-    c.aps_threshold = mutate(in, c.aps_threshold);
-    c.slack_penalty = mutate(in, c.slack_penalty);
-    c.slack_weight = mutate(in, c.slack_weight);
-    c.braking_time = mutate(in, c.braking_time);
-    if (in.below(4) == 0) {
-      c.qp.primal_tolerance = mutate(in, c.qp.primal_tolerance);
-      c.qp.dual_tolerance = mutate(in, c.qp.dual_tolerance);
-      c.qp.pivot_tolerance = mutate(in, c.qp.pivot_tolerance);
+  switch ((flags >> 3) % 8) {  // sampling time: tiny, huge, ordinary, invalid
+    case 0: c.sampling_time = L::tiny(); break;
+    case 1: c.sampling_time = Scalar(1e-9); break;
+    case 2: c.sampling_time = Scalar(L::is_float ? 1e15 : 1e100); break;
+    case 3: c.sampling_time = Scalar(1e3); break;
+    case 4: c.sampling_time = Scalar(5); break;
+    case 5: c.sampling_time = mutate(in, c.sampling_time); break;
+    default: break;
+  }
+  // A few other fields, each mutated (most mutations stay valid).
+  const int mutations = (flags >> 6) == 0 ? 0 : in.below(1 + 2 * static_cast<int>(flags >> 6));
+  for (int k = 0; k < mutations; ++k) {
+    const int field = in.below(17);
+    const int a = field % 3;
+    switch (field) {
+      case 0: case 1: case 2: c.tracking_weight(a) = mutate(in, c.tracking_weight(a)); break;
+      case 3: case 4: case 5: c.input_weight(a) = mutate(in, c.input_weight(a)); break;
+      case 6: case 7: case 8:
+        c.input_change_weight(a) = mutate(in, c.input_change_weight(a));
+        break;
+      case 9: c.activation_margin = mutate(in, c.activation_margin); break;
+      case 10: c.aps_threshold = mutate(in, c.aps_threshold); break;
+      case 11: c.slack_penalty = mutate(in, c.slack_penalty); break;
+      case 12: c.slack_weight = mutate(in, c.slack_weight); break;
+      case 13: c.braking_time = mutate(in, c.braking_time); break;
+      case 14: c.qp.primal_tolerance = mutate(in, c.qp.primal_tolerance); break;
+      case 15: c.qp.dual_tolerance = mutate(in, c.qp.dual_tolerance); break;
+      default: c.qp.pivot_tolerance = mutate(in, c.qp.pivot_tolerance); break;
     }
   }
   // Bounds, per axis.
@@ -175,7 +190,7 @@ mpc::Obstacle<Scalar> decodeObstacle(Bytes& in, const Vec3<Scalar>& base,
   mpc::Obstacle<Scalar> o;
   const unsigned kind = in.byte();
   // Radius.
-  switch ((kind >> 4) % 12) {
+  switch ((kind >> 4) % 16) {
     case 0: o.radius = L::far(); break;
     case 1: o.radius = Scalar(0); break;
     case 2: o.radius = Scalar(-0.5); break;
@@ -221,8 +236,8 @@ mpc::Obstacle<Scalar> decodeObstacle(Bytes& in, const Vec3<Scalar>& base,
   return o;
 }
 
-template <typename Scalar>
-std::string vecString(const Eigen::MatrixBase<Scalar>& v) {
+template <typename Derived>
+std::string vecString(const Eigen::MatrixBase<Derived>& v) {
   std::ostringstream s;
   s.precision(9);
   s << "(";
@@ -332,10 +347,6 @@ std::string runTyped(Bytes& in) {
   history.precision(9);
   for (int k = 0; k < steps; ++k) {
     const unsigned op = in.byte();
-    if ((op & 7u) == 0) {
-      planner.reset();
-      history << " [reset]";
-    }
     // The measured state: the plan's next state plus a disturbance, or wild.
     const unsigned state_kind = (op >> 3) & 15u;
     if (k > 0 && state_kind < 8) {
@@ -351,6 +362,10 @@ std::string runTyped(Bytes& in) {
       state(in.below(6)) = special<Scalar>(in);
     } else {
       for (int a = 0; a < 6; ++a) state(a) = special<Scalar>(in);
+    }
+    if ((op & 7u) == 0) {  // after reading the last plan: reset() forgets it
+      planner.reset();
+      history << " [reset]";
     }
     // The reference: 3×N, a stacked 3N vector, or the wrong size.
     const unsigned ref_kind = in.byte();
@@ -395,6 +410,11 @@ std::string runTyped(Bytes& in) {
             << " solves=" << r.qp_solves << " changes=" << r.active_set_changes
             << " min_clearance=" << double(r.min_clearance) << " u=" << vecString(r.command)
             << " fed=" << vecString(r.smoothing.fed_state) << "}";
+    if (std::getenv("MPC_PLANNER_FUZZ_TRACE") != nullptr) {  // coverage of the decoder
+      std::fprintf(stderr, "trace: %s N=%d accepted=%d obstacles=%d status=%s rows=%d\n",
+                   L::is_float ? "float" : "double", N, int(accepted),
+                   int(obstacles.size()), mpc::toString(status), r.num_rows);
+    }
     const auto fail = [&](const std::string& what) {
       return "step " + std::to_string(k) + ": " + what + "; " + context + ";" + history.str();
     };
@@ -424,9 +444,13 @@ std::string runTyped(Bytes& in) {
       return fail("non-finite reference but status is not InvalidReference");
     }
     // The command and the plan.
+    if (status == mpc::PlannerStatus::Success &&
+        (r.hard_qp != mpc::QpStatus::Optimal || r.soft_qp != mpc::QpStatus::NotRun)) {
+      return fail("success without an optimal hard QP alone");
+    }
     if (!r.command.allFinite()) return fail("command not finite");
     if (!r.planned_inputs.allFinite()) return fail("planned_inputs not finite");
-    if (!r.predicted_states.allFinite()) return fail("predicted_states not finite");
+    if (!r.predicted_states.allFinite() && !skipped("nonfinite-plan")) return fail("predicted_states not finite");
     if (r.command != r.planned_inputs.col(0)) return fail("command differs from planned_inputs(0)");
     if (accepted) {
       for (int j = 0; j < N; ++j) {

@@ -313,7 +313,7 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::step(
     return qp;
   };
   QpStatus qp = solveStep(has_plan_);
-  for (int refinement = 0; qp == QpStatus::Optimal; ++refinement) {
+  for (int refinement = 0; qp == QpStatus::Optimal && num_obstacles_ > 0; ++refinement) {
     rollOut(x0, inputs_);
     if (clearance() >= -surfaceTolerance(-1)) break;
     if (refinement == config_.max_refinements) {
@@ -379,15 +379,14 @@ bool Planner<N, Scalar, MaxObstacles, MaxRows>::fillGradient(const StateVector& 
     gradient_.head(num_inputs).noalias() += full_->from_previous_input * previous_input_;
   } else {
     const Scalar h = config_.sampling_time;
+    Eigen::Matrix<Scalar, N, 1> error;  // free response minus reference, one axis
     for (int a = 0; a < input_size; ++a) {
       for (int i = 0; i < N; ++i) {
-        points_(a, i) = x0(a) + Scalar(i + 1) * h * x0(3 + a) - reference_(position_size * i + a);
+        error(i) = x0(a) + Scalar(i + 1) * h * x0(3 + a) - reference_(position_size * i + a);
       }
       const Scalar weight = Scalar(2) * config_.tracking_weight(a);
       for (int j = 0; j < N; ++j) {
-        Scalar sum = Scalar(0);
-        for (int i = j; i < N; ++i) sum += phi(i - j) * points_(a, i);
-        gradient_(input_size * j + a) = weight * sum;
+        gradient_(input_size * j + a) = weight * phi_.head(N - j).dot(error.tail(N - j));
       }
       gradient_(a) -= Scalar(2) * config_.input_change_weight(a) * previous_input_(a);
     }
