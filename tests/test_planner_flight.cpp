@@ -4,6 +4,7 @@
 // distances, the row capacity keeping the earliest samples, any Eigen shape
 // of reference, and the attitude map at extreme but valid settings.
 
+#include "fuzz/planner_fuzz_case.hpp"
 #include "planner_test_utils.hpp"
 #include "scenario.hpp"
 
@@ -13,7 +14,11 @@
 
 #include <catch2/catch.hpp>
 
+#include <dirent.h>
+
 #include <cmath>
+#include <fstream>
+#include <iterator>
 #include <limits>
 #include <memory>
 #include <set>
@@ -264,4 +269,27 @@ TEST_CASE("planner flight: every step QP of the paper's scenarios passes an inde
       CHECK(with_rows >= 20);
     }
   }
+}
+
+TEST_CASE("planner flight: the fuzz corpus and every fuzzing find replay cleanly",
+          "[planner][flight][fuzz]") {
+  int cases = 0;
+  for (const char* folder : {"/fuzz/planner_corpus", "/fuzz/planner_regressions"}) {
+    const std::string dir = std::string(MPC_TEST_DATA_DIR) + "/.." + folder;
+    DIR* d = opendir(dir.c_str());
+    if (d == nullptr) continue;
+    while (const dirent* entry = readdir(d)) {
+      if (entry->d_name[0] == '.') continue;
+      const std::string path = dir + "/" + entry->d_name;
+      std::ifstream in(path, std::ios::binary);
+      const std::vector<char> bytes((std::istreambuf_iterator<char>(in)),
+                                    std::istreambuf_iterator<char>());
+      CAPTURE(path);
+      CHECK(plannerfuzz::runPlannerCase(reinterpret_cast<const std::uint8_t*>(bytes.data()),
+                                        bytes.size()) == "");
+      ++cases;
+    }
+    closedir(d);
+  }
+  CHECK(cases >= 19);
 }

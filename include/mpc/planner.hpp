@@ -85,11 +85,11 @@ constexpr const char* toString(Fallback fallback) {
 /// What a refused configuration got wrong.
 enum class ConfigIssue {
   None,
-  SamplingTime,       ///< h must be finite and > 0
+  SamplingTime,       ///< h must be finite and > 0, with (N·h)² finite
   TrackingWeight,     ///< Q must be finite, symmetric, ≥ 0
   InputWeight,        ///< R must be finite, symmetric, > 0
   InputChangeWeight,  ///< S must be finite, symmetric, ≥ 0
-  InputBounds,        ///< bounds finite with lower ≤ upper
+  InputBounds,        ///< bounds finite with lower ≤ upper and (N·h)²·|bound| finite
   ApsThreshold,       ///< ē finite and ≥ 0
   ActivationMargin,   ///< finite and ≥ 0
   Fallbacks,          ///< slack_penalty, slack_weight, braking_time finite and > 0;
@@ -164,9 +164,10 @@ struct PlannerConfig {
   /// budget below caps them together.
   QpSettings<Scalar> qp{};
   /// Active-set changes allowed in one step, shared by the hard solve, its
-  /// refinements and the soft solve; when they run out the step returns
+  /// refinements and the soft solve; a factor rebuild inside the QP is
+  /// charged as 3N + 1 changes. When it runs out the step returns
   /// BudgetExhausted with the previous plan or braking. 0 picks
-  /// 10·(3N + 1), which the paper's scenarios stay far below.
+  /// 10·(3N + 1), which the paper's scenarios stay below.
   int active_set_budget = 0;
 };
 
@@ -350,6 +351,7 @@ class Planner {
   void linearisationPoints(const StateVector& x0);
   Position<Scalar> centreAt(int obstacle, int sample) const;
   Scalar surfaceTolerance(int obstacle) const;
+  bool slackIsZero() const;
   bool addRow(int obstacle, int sample, const Position<Scalar>& point, const StateVector& x0);
   void collectRows(const StateVector& x0);
   int addRowsForIntrusions(const StateVector& x0);
@@ -384,6 +386,7 @@ class Planner {
   InputVector previous_input_ = InputVector::Zero();
   bool has_plan_ = false;
   int plan_reuses_ = 0;  ///< consecutive steps on the previous plan
+  bool soft_first_ = false;  ///< the last step was softened: try the soft QP first
   std::array<ObstacleRowInfo, max_rows> last_rows_{};  ///< the previous step's rows …
   std::array<signed char, max_rows> last_row_sides_{};  ///< … and their final QP sides
   int last_num_rows_ = 0;

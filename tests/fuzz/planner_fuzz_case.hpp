@@ -155,7 +155,10 @@ mpc::PlannerConfig<Scalar> decodeConfig(Bytes& in) {
         case 1: c.input_lower(a) = c.input_upper(a) = Scalar(lo); break;             // equal
         case 2: c.input_lower(a) = Scalar(0.5); c.input_upper(a) = Scalar(hi + 0.5); break;  // 0 ∉
         case 3: c.input_lower(a) = Scalar(lo - 0.5); c.input_upper(a) = Scalar(-0.5); break;
-        case 4: c.input_lower(a) = -L::huge(); c.input_upper(a) = L::huge(); break;
+        case 4:  // huge: a wide box, or both pinned at a huge value
+          c.input_upper(a) = L::huge();
+          c.input_lower(a) = in.byte() & 1u ? L::huge() : -L::huge();
+          break;
         case 5: c.input_lower(a) = L::nan(); break;
         case 6: c.input_upper(a) = L::inf(); break;
         case 7: c.input_lower(a) = Scalar(0); c.input_upper(a) = Scalar(0); break;

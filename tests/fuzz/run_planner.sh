@@ -7,6 +7,8 @@
 #   MPC_FUZZ_SEED=1 bash tests/fuzz/run_planner.sh 60   # CI: a fixed seed, so
 #                                                       # a run repeats what was checked
 #   MPC_FUZZ_RSS_MB=2048 ...                      # RSS limit (default 4096)
+#   MPC_PLANNER_FUZZ_SKIP=nonfinite-plan ...      # look past a known finding
+#   MPC_PLANNER_FUZZ_TRACE=1 ...                  # one stderr line per step (coverage)
 #
 # A failing input lands in build/fuzz-planner/artifacts/; copy it into
 # tests/fuzz/planner_regressions/ (replay: build/fuzz-planner/fuzz_planner FILE,

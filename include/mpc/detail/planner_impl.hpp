@@ -64,8 +64,15 @@ ConfigIssue Planner<N, Scalar, MaxObstacles, MaxRows>::validate(const Config& c)
     return ConfigIssue::InputWeight;
   }
   if (!finite_nonnegative(c.input_change_weight)) return ConfigIssue::InputChangeWeight;
+  // The horizon's reach, (Nh)² for a position and Nh for a velocity, must
+  // not overflow, nor must it times the largest input: the plan's states
+  // are finite for every input within the bounds.
+  const Scalar reach = Scalar(N) * c.sampling_time;
+  if (!std::isfinite(reach * reach)) return ConfigIssue::SamplingTime;
   if (!c.input_lower.allFinite() || !c.input_upper.allFinite() ||
-      !(c.input_lower.array() <= c.input_upper.array()).all()) {
+      !(c.input_lower.array() <= c.input_upper.array()).all() ||
+      !std::isfinite(reach * reach *
+                     std::max(c.input_lower.cwiseAbs().maxCoeff(), c.input_upper.cwiseAbs().maxCoeff()))) {
     return ConfigIssue::InputBounds;
   }
   if (!std::isfinite(c.aps_threshold) || !(c.aps_threshold >= Scalar(0))) {
@@ -221,6 +228,7 @@ void Planner<N, Scalar, MaxObstacles, MaxRows>::reset() {
   previous_input_.setZero();
   has_plan_ = false;
   plan_reuses_ = 0;
+  soft_first_ = false;
   result_ = Result{};
   detail::allocate(result_.planned_inputs, input_size, N);
   detail::allocate(result_.predicted_states, state_size, N);
@@ -299,17 +307,21 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::step(
   collectRows(x0);
 
   // The hard QP, unless the vehicle is already inside: then, or when the
-  // rows make the hard QP infeasible, the soft one. Then rows for samples
-  // that the plan still puts inside a sphere (exact distance), each solved
-  // again from the last active set, within max_refinements.
+  // rows make the hard QP infeasible, the soft one. Right after a softened
+  // step the soft QP goes first: proving infeasibility again costs the dual
+  // method hundreds of active-set changes, and by the exact penalty a slack
+  // of zero is the hard QP's optimum. Then rows for samples that the plan
+  // still puts inside a sphere (exact distance), each solved again from the
+  // last active set, within max_refinements.
   PlannerStatus status = PlannerStatus::Success;
-  bool soft = inside;
+  bool soft = inside || soft_first_;
   const auto solveStep = [&](bool warm) {
     QpStatus qp = solve(soft, warm);
     if (!soft && qp == QpStatus::Infeasible && result_.num_rows > 0) {
       soft = true;
       qp = solve(true, false);
     }
+    if (soft && !inside && qp == QpStatus::Optimal && slackIsZero()) soft = false;
     return qp;
   };
   QpStatus qp = solveStep(has_plan_);
@@ -326,6 +338,7 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::step(
     }
     qp = solveStep(true);
   }
+  soft_first_ = qp == QpStatus::Optimal && soft && !inside;
   if (qp == QpStatus::Optimal) {
     plan_reuses_ = 0;
     if (soft) {
@@ -333,7 +346,8 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::step(
       status = inside ? PlannerStatus::InsideObstacle : PlannerStatus::ObstaclesSoftened;
     }
   } else {
-    const bool budget = qp == QpStatus::IterationLimit && remaining_ <= 0;
+    const bool budget =
+      (qp == QpStatus::IterationLimit || qp == QpStatus::RebuildLimit) && remaining_ <= qp_vars;
     if (has_plan_ && plan_reuses_ < config_.max_plan_reuse) {
       usePreviousPlan();
       ++plan_reuses_;
@@ -431,6 +445,16 @@ Scalar Planner<N, Scalar, MaxObstacles, MaxRows>::surfaceTolerance(int obstacle)
     }
   }
   return detail::surfaceTolerancePerMetre<Scalar>() * radius;
+}
+
+// The soft solve's slack at zero, to the QP's primal tolerance on the rows'
+// scale: the rows hold unrelaxed, and the plan is the hard QP's optimum.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+bool Planner<N, Scalar, MaxObstacles, MaxRows>::slackIsZero() const {
+  const int m = result_.num_rows;
+  const Scalar scale =
+      Scalar(1) + (m > 0 ? row_lower_.head(m).cwiseAbs().maxCoeff() : Scalar(0));
+  return inputs_(slack) <= config_.qp.primal_tolerance * scale;
 }
 
 // Appends the row nᵀ(ŷ[i|k] − Oᵢ) ≥ r with ŷ[i|k] = C A^i x̄₀ + Φᵢ Û (eq. 14):
@@ -556,14 +580,20 @@ QpStatus Planner<N, Scalar, MaxObstacles, MaxRows>::solve(bool soft, bool warm) 
   QpStatus status = QpStatus::IterationLimit;
   if (remaining_ > 0) {
     if (warm) setWarmStart(result_.qp_solves > 0);
+    // A factor rebuild costs about as much as qp_vars changes: the budget
+    // pays for it so, and allows at least one.
     qp_.settings = config_.qp;
     if (qp_.settings.max_iterations == 0 || qp_.settings.max_iterations > remaining_) {
       qp_.settings.max_iterations = remaining_;
     }
+    const int rebuilds = std::max(1, remaining_ / qp_vars);
+    if (qp_.settings.max_rebuilds == 0 || qp_.settings.max_rebuilds > rebuilds) {
+      qp_.settings.max_rebuilds = rebuilds;
+    }
     status = qp_.solveWithDirections(gradient_, lower_, upper_, rows_t_.leftCols(m).transpose(),
                                      row_lower_.head(m), row_upper_.head(m),
                                      hard_directions_.leftCols(m));
-    remaining_ -= qp_.info().iterations;
+    remaining_ -= qp_.info().iterations + qp_vars * qp_.info().rebuilds;
     result_.active_set_changes += qp_.info().iterations;
     ++result_.qp_solves;
     result_.qp = qp_.info();
@@ -646,6 +676,11 @@ void Planner<N, Scalar, MaxObstacles, MaxRows>::finishStep(const StateVector& x0
     inputs_.template segment<3>(3 * i) = clampInput(inputs_.template segment<3>(3 * i));
   }
   rollOut(x0, inputs_);
+  // A finite state so large that the roll-out overflows (only a refused
+  // one can be): publish it held, never an infinite plan.
+  if (!detail::allFinite(result_.predicted_states)) {
+    for (int i = 0; i < N; ++i) result_.predicted_states.col(i) = x0;
+  }
   for (int i = 0; i < N; ++i) result_.planned_inputs.col(i) = inputs_.template segment<3>(3 * i);
   result_.command = inputs_.template head<3>();
   result_.min_clearance = clearance();
