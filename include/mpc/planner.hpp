@@ -164,8 +164,8 @@ struct PlannerConfig {
   /// budget below caps them together.
   QpSettings<Scalar> qp{};
   /// Active-set changes allowed in one step, shared by the hard solve, its
-  /// refinements and the soft solve; a factor rebuild inside the QP is
-  /// charged as 3N + 1 changes. When it runs out the step returns
+  /// refinements and the soft solve (qp.max_rebuilds bounds the QP's factor
+  /// rebuilds, which it does not count). When it runs out the step returns
   /// BudgetExhausted with the previous plan or braking. 0 picks
   /// 10·(3N + 1), which the paper's scenarios stay below.
   int active_set_budget = 0;

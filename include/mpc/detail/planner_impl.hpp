@@ -346,8 +346,7 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::step(
       status = inside ? PlannerStatus::InsideObstacle : PlannerStatus::ObstaclesSoftened;
     }
   } else {
-    const bool budget =
-      (qp == QpStatus::IterationLimit || qp == QpStatus::RebuildLimit) && remaining_ <= qp_vars;
+    const bool budget = qp == QpStatus::IterationLimit && remaining_ <= 0;
     if (has_plan_ && plan_reuses_ < config_.max_plan_reuse) {
       usePreviousPlan();
       ++plan_reuses_;
@@ -580,20 +579,14 @@ QpStatus Planner<N, Scalar, MaxObstacles, MaxRows>::solve(bool soft, bool warm) 
   QpStatus status = QpStatus::IterationLimit;
   if (remaining_ > 0) {
     if (warm) setWarmStart(result_.qp_solves > 0);
-    // A factor rebuild costs about as much as qp_vars changes: the budget
-    // pays for it so, and allows at least one.
     qp_.settings = config_.qp;
     if (qp_.settings.max_iterations == 0 || qp_.settings.max_iterations > remaining_) {
       qp_.settings.max_iterations = remaining_;
     }
-    const int rebuilds = std::max(1, remaining_ / qp_vars);
-    if (qp_.settings.max_rebuilds == 0 || qp_.settings.max_rebuilds > rebuilds) {
-      qp_.settings.max_rebuilds = rebuilds;
-    }
     status = qp_.solveWithDirections(gradient_, lower_, upper_, rows_t_.leftCols(m).transpose(),
                                      row_lower_.head(m), row_upper_.head(m),
                                      hard_directions_.leftCols(m));
-    remaining_ -= qp_.info().iterations + qp_vars * qp_.info().rebuilds;
+    remaining_ -= qp_.info().iterations;
     result_.active_set_changes += qp_.info().iterations;
     ++result_.qp_solves;
     result_.qp = qp_.info();
