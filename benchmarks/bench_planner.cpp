@@ -4,7 +4,9 @@
 // the counters give the median, 99th percentile and maximum of the single
 // steps, the steps whose active-set budget ran out (`budget_exhausted`),
 // the steps that fell back to the previous plan or braking (`fallbacks`),
-// and the planner's bytes (`bytes`: sizeof, its whole footprint).
+// and the planner's bytes (`bytes`: sizeof, its whole footprint while its QP
+// workspace fits in the object, up to 128 KiB; beyond that, N = 80 here, the
+// workspace is on the heap and not counted).
 //
 // The run is deterministic, so step k does the same work in every repetition;
 // `worst_step_us` is the largest over k of step k's fastest repetition. It is

@@ -4,6 +4,7 @@
 // distances, the row capacity keeping the earliest samples, any Eigen shape
 // of reference, and the attitude map at extreme but valid settings.
 
+#include "fuzz/corpus_files.hpp"
 #include "fuzz/planner_fuzz_case.hpp"
 #include "planner_test_utils.hpp"
 #include "scenario.hpp"
@@ -14,11 +15,7 @@
 
 #include <catch2/catch.hpp>
 
-#include <dirent.h>
-
 #include <cmath>
-#include <fstream>
-#include <iterator>
 #include <limits>
 #include <memory>
 #include <set>
@@ -275,21 +272,12 @@ TEST_CASE("planner flight: the fuzz corpus and every fuzzing find replay cleanly
           "[planner][flight][fuzz]") {
   int cases = 0;
   for (const char* folder : {"/fuzz/planner_corpus", "/fuzz/planner_regressions"}) {
-    const std::string dir = std::string(MPC_TEST_DATA_DIR) + "/.." + folder;
-    DIR* d = opendir(dir.c_str());
-    if (d == nullptr) continue;
-    while (const dirent* entry = readdir(d)) {
-      if (entry->d_name[0] == '.') continue;
-      const std::string path = dir + "/" + entry->d_name;
-      std::ifstream in(path, std::ios::binary);
-      const std::vector<char> bytes((std::istreambuf_iterator<char>(in)),
-                                    std::istreambuf_iterator<char>());
+    for (const auto& [path, bytes] : fuzzing::readFolder(std::string(MPC_TEST_DATA_DIR) + "/.." + folder)) {
       CAPTURE(path);
       CHECK(plannerfuzz::runPlannerCase(reinterpret_cast<const std::uint8_t*>(bytes.data()),
                                         bytes.size()) == "");
       ++cases;
     }
-    closedir(d);
   }
   CHECK(cases >= 19);
 }

@@ -4,6 +4,7 @@
 // a row and its sides, unrelated large variables), in double and float.
 #include <mpc/qp/qp_solver.hpp>
 
+#include "fuzz/corpus_files.hpp"
 #include "fuzz/qp_fuzz_case.hpp"
 #include "qp_oracle.hpp"
 #include "qp_test_utils.hpp"
@@ -12,9 +13,6 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
-#include <dirent.h>
-#include <fstream>
-#include <iterator>
 #include <string>
 #include <vector>
 
@@ -316,19 +314,11 @@ TEST_CASE("QP trust: degenerate vertices with many duplicated constraints",
 TEST_CASE("QP trust: the fuzz corpus and every fuzzing find replay cleanly", "[qp][trust][fuzz]") {
   int cases = 0;
   for (const char* folder : {"/fuzz/corpus", "/fuzz/regressions"}) {
-    const std::string dir = std::string(MPC_TEST_DATA_DIR) + "/.." + folder;
-    DIR* d = opendir(dir.c_str());
-    if (d == nullptr) continue;
-    while (const dirent* entry = readdir(d)) {
-      if (entry->d_name[0] == '.') continue;
-      const std::string path = dir + "/" + entry->d_name;
-      std::ifstream in(path, std::ios::binary);
-      const std::vector<char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    for (const auto& [path, bytes] : fuzzing::readFolder(std::string(MPC_TEST_DATA_DIR) + "/.." + folder)) {
       CAPTURE(path);
       CHECK(qpfuzz::runCase(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size()) == "");
       ++cases;
     }
-    closedir(d);
   }
   CHECK(cases >= 20);
 }

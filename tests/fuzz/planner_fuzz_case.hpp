@@ -11,6 +11,8 @@
 
 #include <mpc/planner.hpp>
 
+#include "fuzz/fuzz_bytes.hpp"
+
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -24,24 +26,7 @@
 
 namespace plannerfuzz {
 
-/// Reads the case's bytes; past the end every read is zero.
-class Bytes {
- public:
-  Bytes(const std::uint8_t* data, std::size_t size) : data_(data), size_(size) {}
-  unsigned byte() { return pos_ < size_ ? data_[pos_++] : 0u; }
-  int below(int count) { return static_cast<int>(byte() % static_cast<unsigned>(count)); }
-  /// A value in [−1, 1) with 16 bits of resolution.
-  double unit() {
-    const unsigned hi = byte();
-    const unsigned lo = byte();
-    return (static_cast<double>((hi << 8) | lo) - 32768.0) / 32768.0;
-  }
-
- private:
-  const std::uint8_t* data_;
-  std::size_t size_;
-  std::size_t pos_ = 0;
-};
+using fuzzing::Bytes;
 
 /// A check named by `tag` is skipped when the environment variable
 /// MPC_PLANNER_FUZZ_SKIP lists it (comma-separated), so that a long run can

@@ -438,8 +438,10 @@ Position<Scalar> Planner<N, Scalar, MaxObstacles, MaxRows>::centreAt(int obstacl
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 Scalar Planner<N, Scalar, MaxObstacles, MaxRows>::surfaceTolerance(int obstacle) const {
   Scalar radius = Scalar(1);
-  for (int o = 0; o < num_obstacles_; ++o) {
-    if (obstacle < 0 || o == obstacle) {
+  if (obstacle >= 0) {
+    radius = std::max(radius, obstacles_[static_cast<std::size_t>(obstacle)].radius);
+  } else {
+    for (int o = 0; o < num_obstacles_; ++o) {
       radius = std::max(radius, obstacles_[static_cast<std::size_t>(o)].radius);
     }
   }
