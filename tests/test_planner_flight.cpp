@@ -118,6 +118,17 @@ TEST_CASE("planner flight: a finite reference so large that the cost overflows i
   x(0) = 1e308;
   CHECK(planner->step(x, Eigen::Matrix<double, 3, 20>::Zero()) == mpc::PlannerStatus::InvalidState);
   checkCommand(*planner);
+  // A velocity whose free motion over the horizon overflows, even where the
+  // cost would not see it (no tracking weight on that axis): refused.
+  mpc::PlannerConfig<double> blind;
+  blind.tracking_weight.x() = 0.0;
+  auto untracked = std::make_unique<mpc::Planner<20>>(blind);
+  mpc::State<double> fast = mpc::State<double>::Zero();
+  fast(3) = 1e308;
+  CHECK(untracked->step(fast, Eigen::Matrix<double, 3, 20>::Zero()) ==
+        mpc::PlannerStatus::InvalidState);
+  checkCommand(*untracked);
+  CHECK(untracked->result().predicted_states.allFinite());
 }
 
 TEMPLATE_TEST_CASE("planner flight: a vehicle inside a huge sphere is inside, not infinitely clear",

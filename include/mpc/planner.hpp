@@ -351,7 +351,6 @@ class Planner {
   void linearisationPoints(const StateVector& x0);
   Position<Scalar> centreAt(int obstacle, int sample) const;
   Scalar surfaceTolerance(int obstacle) const;
-  bool slackIsZero() const;
   bool addRow(int obstacle, int sample, const Position<Scalar>& point, const StateVector& x0);
   void collectRows(const StateVector& x0);
   int addRowsForIntrusions(const StateVector& x0);
@@ -386,7 +385,6 @@ class Planner {
   InputVector previous_input_ = InputVector::Zero();
   bool has_plan_ = false;
   int plan_reuses_ = 0;  ///< consecutive steps on the previous plan
-  bool soft_first_ = false;  ///< the last step was softened: try the soft QP first
   std::array<ObstacleRowInfo, max_rows> last_rows_{};  ///< the previous step's rows …
   std::array<signed char, max_rows> last_row_sides_{};  ///< … and their final QP sides
   int last_num_rows_ = 0;

@@ -432,11 +432,9 @@ std::string runTyped(Bytes& in) {
       return fail("non-finite reference but status is not InvalidReference");
     }
     // The command and the plan.
-    // Success comes from an optimal last solve: the hard QP's, or, right
-    // after a softened step, the soft QP's with a zero slack.
-    if (status == mpc::PlannerStatus::Success && r.hard_qp != mpc::QpStatus::Optimal &&
-        r.soft_qp != mpc::QpStatus::Optimal) {
-      return fail("success without an optimal QP");
+    if (status == mpc::PlannerStatus::Success &&
+        (r.hard_qp != mpc::QpStatus::Optimal || r.soft_qp != mpc::QpStatus::NotRun)) {
+      return fail("success without an optimal hard QP alone");
     }
     if (!r.command.allFinite()) return fail("command not finite");
     if (!r.planned_inputs.allFinite()) return fail("planned_inputs not finite");

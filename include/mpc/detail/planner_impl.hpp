@@ -228,7 +228,6 @@ void Planner<N, Scalar, MaxObstacles, MaxRows>::reset() {
   previous_input_.setZero();
   has_plan_ = false;
   plan_reuses_ = 0;
-  soft_first_ = false;
   result_ = Result{};
   detail::allocate(result_.planned_inputs, input_size, N);
   detail::allocate(result_.predicted_states, state_size, N);
@@ -274,9 +273,14 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::step(
     }
     // APS (eq. 20–21) picks the state to plan from; near a sphere, the truth.
     result_.smoothing = smoother_.select(measured, near && config_.aps_measured_near_obstacles);
-    // A finite but huge state or reference can overflow f: refuse it too,
-    // blaming whichever is larger.
-    if (!fillGradient(result_.smoothing.fed_state)) {
+    // A finite but huge state or reference can overflow f, or the state
+    // the plan's roll-out: refuse it too, blaming whichever is larger.
+    const StateVector& fed = result_.smoothing.fed_state;
+    const Position<Scalar> reach_end =
+        fed.template head<3>() + (Scalar(N) * config_.sampling_time) * fed.template tail<3>();
+    if (!reach_end.allFinite()) {
+      refused = PlannerStatus::InvalidState;
+    } else if (!fillGradient(fed)) {
       refused = reference_.cwiseAbs().maxCoeff() >= measured.cwiseAbs().maxCoeff()
                     ? PlannerStatus::InvalidReference
                     : PlannerStatus::InvalidState;
@@ -307,21 +311,17 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::step(
   collectRows(x0);
 
   // The hard QP, unless the vehicle is already inside: then, or when the
-  // rows make the hard QP infeasible, the soft one. Right after a softened
-  // step the soft QP goes first: proving infeasibility again costs the dual
-  // method hundreds of active-set changes, and by the exact penalty a slack
-  // of zero is the hard QP's optimum. Then rows for samples that the plan
-  // still puts inside a sphere (exact distance), each solved again from the
-  // last active set, within max_refinements.
+  // rows make the hard QP infeasible, the soft one. Then rows for samples
+  // that the plan still puts inside a sphere (exact distance), each solved
+  // again from the last active set, within max_refinements.
   PlannerStatus status = PlannerStatus::Success;
-  bool soft = inside || soft_first_;
+  bool soft = inside;
   const auto solveStep = [&](bool warm) {
     QpStatus qp = solve(soft, warm);
     if (!soft && qp == QpStatus::Infeasible && result_.num_rows > 0) {
       soft = true;
       qp = solve(true, false);
     }
-    if (soft && !inside && qp == QpStatus::Optimal && slackIsZero()) soft = false;
     return qp;
   };
   QpStatus qp = solveStep(has_plan_);
@@ -338,7 +338,6 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::step(
     }
     qp = solveStep(true);
   }
-  soft_first_ = qp == QpStatus::Optimal && soft && !inside;
   if (qp == QpStatus::Optimal) {
     plan_reuses_ = 0;
     if (soft) {
@@ -446,16 +445,6 @@ Scalar Planner<N, Scalar, MaxObstacles, MaxRows>::surfaceTolerance(int obstacle)
     }
   }
   return detail::surfaceTolerancePerMetre<Scalar>() * radius;
-}
-
-// The soft solve's slack at zero, to the QP's primal tolerance on the rows'
-// scale: the rows hold unrelaxed, and the plan is the hard QP's optimum.
-template <int N, typename Scalar, int MaxObstacles, int MaxRows>
-bool Planner<N, Scalar, MaxObstacles, MaxRows>::slackIsZero() const {
-  const int m = result_.num_rows;
-  const Scalar scale =
-      Scalar(1) + (m > 0 ? row_lower_.head(m).cwiseAbs().maxCoeff() : Scalar(0));
-  return inputs_(slack) <= config_.qp.primal_tolerance * scale;
 }
 
 // Appends the row nᵀ(ŷ[i|k] − Oᵢ) ≥ r with ŷ[i|k] = C A^i x̄₀ + Φᵢ Û (eq. 14):
@@ -671,8 +660,8 @@ void Planner<N, Scalar, MaxObstacles, MaxRows>::finishStep(const StateVector& x0
     inputs_.template segment<3>(3 * i) = clampInput(inputs_.template segment<3>(3 * i));
   }
   rollOut(x0, inputs_);
-  // A finite state so large that the roll-out overflows (only a refused
-  // one can be): publish it held, never an infinite plan.
+  // A finite state so large that the roll-out overflows (step() refuses
+  // those whose free motion does): publish it held, never an infinite plan.
   if (!detail::allFinite(result_.predicted_states)) {
     for (int i = 0; i < N; ++i) result_.predicted_states.col(i) = x0;
   }
