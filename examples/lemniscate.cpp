@@ -26,6 +26,7 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <optional>
 #include <limits>
 #include <sstream>
 #include <string>
@@ -43,7 +44,10 @@ struct Options {
   std::string scenario;  ///< empty: every scenario
   std::string out = "out/";
   std::string plant = "linear";
-  std::string policy = "every-collision";
+  std::string preset = "default";
+  std::string policy;     ///< empty: the preset's
+  std::vector<std::string> kicks;  ///< --kick STEP:AX,AY,AZ, each
+  int steps = 0;                   ///< 0: the scenario's
   std::string record_qp;  ///< --record-qp FILE
   int horizon = 20;
   unsigned seed = 1;
@@ -122,6 +126,7 @@ nlohmann::json metricsJson(const Run& run, const Options& options) {
   j["label"] = run.result.label;
   j["scenario"] = run.scenario.name;
   j["plant"] = options.plant;
+  j["preset"] = options.preset;
   j["policy"] = options.policy;
   j["horizon"] = options.horizon;
   j["seed"] = options.seed;
@@ -308,6 +313,31 @@ CLI::Validator oneOf(const std::vector<int>& allowed) {
       "{" + list + "}");
 }
 
+/// "STEP:AX,AY,AZ" as a disturbance, or nullopt when malformed.
+std::optional<mpc::sim::Disturbance> parseKick(const std::string& text) {
+  mpc::sim::Disturbance kick;
+  char colon = 0;
+  char comma1 = 0;
+  char comma2 = 0;
+  std::istringstream in(text);
+  in >> kick.step >> colon >> kick.acceleration.x() >> comma1 >> kick.acceleration.y() >> comma2 >>
+      kick.acceleration.z();
+  if (!in || colon != ':' || comma1 != ',' || comma2 != ',' || kick.step < 0 ||
+      !kick.acceleration.allFinite()) {
+    return std::nullopt;
+  }
+  in >> std::ws;
+  if (!in.eof()) return std::nullopt;
+  return kick;
+}
+
+const auto kickFormat = CLI::Validator(
+    [](std::string& value) {
+      return parseKick(value) ? std::string()
+                              : "must be STEP:AX,AY,AZ (step >= 0, finite m/s^2), got " + value;
+    },
+    "STEP:AX,AY,AZ");
+
 std::string defaultPlotScript() {
   // Beside this source file (CMake compiles it by absolute path).
   return (fs::path(__FILE__).parent_path() / "plot.gp").string();
@@ -338,8 +368,18 @@ int main(int argc, char** argv) {
   app.add_option("--plant", o.plant,
                  "linear: the MPC's own model; rigid-body: quadrotor behind the exact attitude map")
       ->check(CLI::IsMember({"linear", "rigid-body"}));
-  app.add_option("--policy", o.policy, "Which predicted samples get an obstacle row")
+  app.add_option("--preset", o.preset,
+                 "default: the library's planner rules; paper: eq. 12-15 and 20-21 as written")
+      ->check(CLI::IsMember({"default", "paper"}));
+  app.add_option("--policy", o.policy,
+                 "Which predicted samples get an obstacle row (default: the preset's)")
       ->check(CLI::IsMember({"first-collision", "every-collision"}));
+  app.add_option("--kick", o.kicks,
+                 "STEP:AX,AY,AZ: an extra acceleration (m/s^2) on the plant during step STEP; "
+                 "repeatable, replaces the scenario's disturbances")
+      ->check(kickFormat);
+  app.add_option("--steps", o.steps, "Number of control steps (default: the scenario's)")
+      ->check(CLI::PositiveNumber);
   app.add_option("--horizon", o.horizon, "MPC horizon N")
       ->check(oneOf(mpc::sim::supportedHorizons()));
   app.add_option("--seed", o.seed, "Seed of the measurement noise");
@@ -357,8 +397,17 @@ int main(int argc, char** argv) {
   run_options.horizon = o.horizon;
   run_options.plant =
       o.plant == "linear" ? mpc::sim::PlantKind::Linear : mpc::sim::PlantKind::RigidBody;
-  run_options.policy = o.policy == "first-collision" ? mpc::ObstacleRowPolicy::FirstCollision
-                                                     : mpc::ObstacleRowPolicy::EveryCollision;
+  run_options.preset = o.preset == "paper" ? mpc::sim::Preset::Paper : mpc::sim::Preset::Default;
+  if (!o.policy.empty()) {
+    run_options.policy = o.policy == "first-collision" ? mpc::ObstacleRowPolicy::FirstCollision
+                                                       : mpc::ObstacleRowPolicy::EveryCollision;
+  }
+  const mpc::PlannerConfig<double> preset_config = run_options.preset == mpc::sim::Preset::Paper
+                                                       ? mpc::PlannerConfig<double>::paper()
+                                                       : mpc::PlannerConfig<double>{};
+  if (o.policy.empty()) o.policy = mpc::toString(preset_config.row_policy);
+  std::vector<mpc::sim::Disturbance> kicks;
+  for (const auto& text : o.kicks) kicks.push_back(*parseKick(text));
   run_options.seed = o.seed;
   if (app.count("--margin") > 0) run_options.activation_margin = o.margin;
   run_options.record_qp = o.record_qp;
@@ -386,18 +435,21 @@ int main(int argc, char** argv) {
   std::vector<std::string> names = mpc::sim::scenarioNames();
   if (!o.scenario.empty()) names = {o.scenario};
 
-  std::cout << "plant " << o.plant << ", policy " << o.policy << ", horizon " << o.horizon
+  std::cout << "preset " << o.preset << ", plant " << o.plant << ", policy " << o.policy
+            << ", horizon " << o.horizon
             << ", seed " << o.seed;
   if (run_options.activation_margin) std::cout << ", margin " << *run_options.activation_margin;
   std::cout << ", output " << dir.string() << "\n\n";
   std::vector<Run> runs;
   std::vector<std::string> plot_commands;
   for (const auto& name : names) {
-    const auto scenario = mpc::sim::makeScenario(name);
+    auto scenario = mpc::sim::makeScenario(name);
     if (!scenario) {
       std::cerr << "lemniscate: unknown scenario " << name << '\n';
       return 1;
     }
+    if (!o.kicks.empty()) scenario->disturbances = kicks;
+    if (o.steps > 0) scenario->steps = o.steps;
     const std::size_t first = runs.size();
     for (auto& result : mpc::sim::runScenario(*scenario, run_options)) {
       if (!result.error.empty()) {

@@ -28,6 +28,8 @@ const char* toString(PlantKind plant) {
   return plant == PlantKind::Linear ? "linear" : "rigid-body";
 }
 
+const char* toString(Preset preset) { return preset == Preset::Paper ? "paper" : "default"; }
+
 std::optional<Scenario> makeScenario(const std::string& name) {
   Scenario s;
   s.name = name;

@@ -56,11 +56,17 @@ std::optional<Scenario> makeScenario(const std::string& name);
 enum class PlantKind { Linear, RigidBody };
 const char* toString(PlantKind plant);
 
+/// Which planner rules a run uses: the library's, or the paper's as written
+/// (PlannerConfig::paper()).
+enum class Preset { Default, Paper };
+const char* toString(Preset preset);
+
 /// How to run a scenario.
 struct RunOptions {
   int horizon = 20;  ///< N; one of supportedHorizons()
   PlantKind plant = PlantKind::Linear;
-  ObstacleRowPolicy policy = ObstacleRowPolicy::EveryCollision;
+  Preset preset = Preset::Default;
+  std::optional<ObstacleRowPolicy> policy;  ///< overrides the preset's
   std::optional<SmoothingMode> smoothing;  ///< overrides the scenario's
   std::optional<double> activation_margin;  ///< overrides the planner default
   unsigned seed = 1;                        ///< measurement noise

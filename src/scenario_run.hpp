@@ -30,9 +30,10 @@ RunResult runWithHorizon(const Scenario& scenario, const RunOptions& options,
   RunResult run;
   run.label = scenario.name;
   run.smoothing = smoothing;
-  PlannerConfig<double> config;
+  PlannerConfig<double> config =
+      options.preset == Preset::Paper ? PlannerConfig<double>::paper() : PlannerConfig<double>{};
   config.sampling_time = scenario.sampling_time;
-  config.row_policy = options.policy;
+  if (options.policy) config.row_policy = *options.policy;
   config.smoothing = smoothing;
   if (options.activation_margin) config.activation_margin = *options.activation_margin;
   // The planner is large for big N: keep it off the stack.

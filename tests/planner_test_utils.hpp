@@ -195,37 +195,37 @@ struct StepKkt {
   int active = 0;
 };
 
-template <typename PlannerType>
-StepKkt stepKkt(const PlannerType& planner, double active_tolerance) {
+/// The same check for any QP min ½xᵀHx + fᵀx, lower ≤ x ≤ upper,
+/// row_lower ≤ rows·x ≤ row_upper, at x.
+inline StepKkt kktCheck(const MatrixX& hessian, const VectorX& gradient, const VectorX& lower,
+                        const VectorX& upper, const MatrixX& rows, const VectorX& row_lower,
+                        const VectorX& row_upper, const VectorX& point, double active_tolerance) {
   using Real = long double;
   using MatrixR = Eigen::Matrix<Real, Eigen::Dynamic, Eigen::Dynamic>;
   using VectorR = Eigen::Matrix<Real, Eigen::Dynamic, 1>;
-  const auto qp = planner.lastQp();
-  const int n = static_cast<int>(qp.gradient.size());
-  const int m = static_cast<int>(qp.rows.rows());
-  const MatrixR h = Eigen::MatrixXd(planner.hessian()).cast<Real>();
-  const VectorR f = qp.gradient.template cast<Real>();
-  const auto& plan = planner.result().planned_inputs;
-  VectorR x(n);
-  for (int i = 0; i < n; ++i) x(i) = static_cast<Real>(plan(i % 3, i / 3));
+  const int n = static_cast<int>(gradient.size());
+  const int m = static_cast<int>(rows.rows());
+  const MatrixR h = hessian.cast<Real>();
+  const VectorR f = gradient.cast<Real>();
+  const VectorR x = point.cast<Real>();
   StepKkt out;
   // Active sides, as columns σ·normal (σ = +1 upper, −1 lower).
   MatrixR e(n, n + m);
   int k = 0;
-  const auto consider = [&](const VectorR& normal, Real value, Real lower, Real upper) {
+  const auto consider = [&](const VectorR& normal, Real value, Real low_side, Real high_side) {
     const Real scale = 1 + (normal.cwiseAbs().array() * x.cwiseAbs().array()).sum();
-    const Real low = std::isfinite(static_cast<double>(lower)) ? (lower - value) / (scale + std::abs(lower)) : Real(-1);
-    const Real high = std::isfinite(static_cast<double>(upper)) ? (value - upper) / (scale + std::abs(upper)) : Real(-1);
+    const Real low = std::isfinite(static_cast<double>(low_side)) ? (low_side - value) / (scale + std::abs(low_side)) : Real(-1);
+    const Real high = std::isfinite(static_cast<double>(high_side)) ? (value - high_side) / (scale + std::abs(high_side)) : Real(-1);
     out.primal = std::max(out.primal, static_cast<double>(std::max({low, high, Real(0)})));
     if (low >= -active_tolerance) e.col(k++) = -normal;
     else if (high >= -active_tolerance) e.col(k++) = normal;
   };
   for (int i = 0; i < n; ++i) {
-    consider(VectorR::Unit(n, i), x(i), static_cast<Real>(qp.lower(i)), static_cast<Real>(qp.upper(i)));
+    consider(VectorR::Unit(n, i), x(i), static_cast<Real>(lower(i)), static_cast<Real>(upper(i)));
   }
   for (int r = 0; r < m; ++r) {
-    const VectorR a = qp.rows.row(r).transpose().template cast<Real>();
-    consider(a, a.dot(x), static_cast<Real>(qp.row_lower(r)), static_cast<Real>(qp.row_upper(r)));
+    const VectorR a = rows.row(r).transpose().template cast<Real>();
+    consider(a, a.dot(x), static_cast<Real>(row_lower(r)), static_cast<Real>(row_upper(r)));
   }
   out.active = k;
   // NNLS: min ‖E z − b‖ over z ≥ 0 with b = −(Hx + f).
@@ -280,6 +280,18 @@ StepKkt stepKkt(const PlannerType& planner, double active_tolerance) {
   }
   out.stationarity = static_cast<double>((cols * z - b).cwiseAbs().maxCoeff() / scale);
   return out;
+}
+
+template <typename PlannerType>
+StepKkt stepKkt(const PlannerType& planner, double active_tolerance) {
+  const auto qp = planner.lastQp();
+  const auto& plan = planner.result().planned_inputs;
+  VectorX x(plan.size());
+  for (Eigen::Index i = 0; i < plan.size(); ++i) x(i) = static_cast<double>(plan(i % 3, i / 3));
+  return kktCheck(planner.hessian().template cast<double>(), qp.gradient.template cast<double>(),
+                  qp.lower.template cast<double>(), qp.upper.template cast<double>(),
+                  qp.rows.template cast<double>(), qp.row_lower.template cast<double>(),
+                  qp.row_upper.template cast<double>(), x, active_tolerance);
 }
 
 }  // namespace plantest

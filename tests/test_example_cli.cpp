@@ -21,6 +21,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iterator>
 #include <set>
 #include <sstream>
@@ -93,7 +94,7 @@ const std::vector<std::string> metric_keys{
     "aps_reset_steps", "obstacle_steps",
     "fallbacks",   "qp_iterations_max",
     "solve_us_median", "solve_us_max"};
-const std::set<std::string> optional_keys{"label",   "scenario", "plant",    "policy",
+const std::set<std::string> optional_keys{"label",   "scenario", "preset",   "plant",   "policy",
                                           "horizon", "seed",     "smoothing"};
 
 /// Equal to 1e-9 relative (and exactly, for zero).
@@ -130,7 +131,11 @@ void checkJson(const json& j, const mpc::sim::RunResult& run, const mpc::sim::Ru
   CHECK(j.at("horizon") == options.horizon);
   CHECK(j.at("seed") == options.seed);
   CHECK(j.at("plant") == mpc::sim::toString(options.plant));
-  CHECK(j.at("policy") == mpc::toString(options.policy));
+  CHECK(j.at("preset") == mpc::sim::toString(options.preset));
+  const auto preset = options.preset == mpc::sim::Preset::Paper
+                          ? mpc::PlannerConfig<double>::paper()
+                          : mpc::PlannerConfig<double>{};
+  CHECK(j.at("policy") == mpc::toString(options.policy.value_or(preset.row_policy)));
   CHECK(j.at("smoothing") == mpc::toString(run.smoothing));
   checkNumber(j.at("rmse"), m.rmse, "rmse");
   checkNumber(j.at("rmse_after_takeoff"), m.rmse_after_takeoff, "rmse_after_takeoff");
@@ -182,7 +187,8 @@ void checkCsv(const fs::path& path, const mpc::sim::RunResult& run) {
 
 /// Runs one scenario through the example and through the harness, and compares.
 void checkScenario(const std::string& name, const std::string& extra_args,
-                   const mpc::sim::RunOptions& options) {
+                   const mpc::sim::RunOptions& options,
+                   const std::function<void(mpc::sim::Scenario&)>& edit = {}) {
   CAPTURE(name, extra_args);
   TempDir dir;
   REQUIRE(!dir.path.empty());
@@ -193,8 +199,9 @@ void checkScenario(const std::string& name, const std::string& extra_args,
   CAPTURE(o.out, o.err);
   REQUIRE(o.exit_code == 0);
 
-  const auto scenario = mpc::sim::makeScenario(name);
+  auto scenario = mpc::sim::makeScenario(name);
   REQUIRE(scenario);
+  if (edit) edit(*scenario);
   const auto runs = mpc::sim::runScenario(*scenario, options);
   REQUIRE(!runs.empty());
   for (const auto& run : runs) {
@@ -237,6 +244,18 @@ TEST_CASE("lemniscate example: the options reach the harness", "[example]") {
                   "--plant rigid-body --horizon 10 --policy first-collision --margin 0.1",
                   options);
   }
+  SECTION("the paper preset") {
+    mpc::sim::RunOptions options;
+    options.preset = mpc::sim::Preset::Paper;
+    checkScenario("obstacle", "--preset paper", options);
+  }
+  SECTION("kicks replace the scenario's disturbances; steps") {
+    checkScenario("full", "--kick 5:0,1.5,0 --kick 7:0.5,0,-1 --kick 7:0,0,0.25 --steps 30",
+                  mpc::sim::RunOptions{}, [](mpc::sim::Scenario& s) {
+                    s.steps = 30;
+                    s.disturbances = {{5, {0, 1.5, 0}}, {7, {0.5, 0, -1}}, {7, {0, 0, 0.25}}};
+                  });
+  }
   SECTION("noise with another seed") {
     mpc::sim::RunOptions options;
     options.seed = 7;
@@ -249,8 +268,8 @@ TEST_CASE("lemniscate example: --help lists the options", "[example]") {
   REQUIRE(!dir.path.empty());
   const Outcome o = runExample("--help", dir.path);
   CHECK(o.exit_code == 0);
-  for (const char* option : {"--scenario", "--out", "--plant", "--policy", "--horizon", "--seed",
-                             "--margin", "--no-plots"}) {
+  for (const char* option : {"--scenario", "--out", "--preset", "--plant", "--policy", "--kick",
+                             "--steps", "--horizon", "--seed", "--margin", "--no-plots"}) {
     CAPTURE(option);
     CHECK(o.out.find(option) != std::string::npos);
   }
@@ -259,7 +278,10 @@ TEST_CASE("lemniscate example: --help lists the options", "[example]") {
 TEST_CASE("lemniscate example: bad options fail with a message", "[example]") {
   const std::string args = GENERATE(as<std::string>{}, "--no-such-option", "--horizon 13",
                                     "--horizon ten", "--plant foo", "--policy sometimes",
-                                    "--scenario nope", "--margin -1", "extra-argument");
+                                    "--scenario nope", "--margin -1", "--preset nope",
+                                    "--kick 3:1,2", "--kick x:1,2,3", "--kick 3:1,2,3,4",
+                                    "--kick -1:0,0,0", "--kick 3:nan,0,0", "--steps 0",
+                                    "extra-argument");
   CAPTURE(args);
   TempDir dir;
   REQUIRE(!dir.path.empty());

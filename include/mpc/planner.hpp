@@ -28,6 +28,8 @@ enum class PlannerStatus {
                               ///< samples' rows were kept
   ObstaclesSoftened,          ///< the rows made the hard QP infeasible: solved with an
                               ///< exactly penalised slack
+  ObstacleRowsDropped,        ///< the rows made the hard QP infeasible: solved without
+                              ///< them (InfeasibleRows::Drop, the paper's rule)
   InsideObstacle,             ///< the vehicle is inside a safety sphere; rows were softened
   PreviousPlanUsed,           ///< no QP answer (see hard_qp, soft_qp): the previous plan
                               ///< shifted by one step
@@ -49,6 +51,7 @@ constexpr const char* toString(PlannerStatus status) {
     case PlannerStatus::RefinementBudgetExhausted: return "refinement budget exhausted";
     case PlannerStatus::RowCapacityExceeded: return "row capacity exceeded";
     case PlannerStatus::ObstaclesSoftened: return "obstacles softened";
+    case PlannerStatus::ObstacleRowsDropped: return "obstacle rows dropped";
     case PlannerStatus::InsideObstacle: return "inside obstacle";
     case PlannerStatus::PreviousPlanUsed: return "previous plan used";
     case PlannerStatus::Braking: return "braking";
@@ -68,6 +71,7 @@ constexpr bool isClean(PlannerStatus status) { return status == PlannerStatus::S
 enum class Fallback {
   None,          ///< the hard QP's optimum
   SoftRows,      ///< the QP with one slack on all obstacle rows, penalised exactly
+  DroppedRows,   ///< the QP without its obstacle rows (InfeasibleRows::Drop)
   PreviousPlan,  ///< the previous plan, shifted one step
   Braking,       ///< decelerate: u = clamp(−v / braking_time)
 };
@@ -76,10 +80,21 @@ constexpr const char* toString(Fallback fallback) {
   switch (fallback) {
     case Fallback::None: return "none";
     case Fallback::SoftRows: return "soft rows";
+    case Fallback::DroppedRows: return "dropped rows";
     case Fallback::PreviousPlan: return "previous plan";
     case Fallback::Braking: return "braking";
   }
   return "unknown";
+}
+
+/// What a step does when its obstacle rows make the hard QP infeasible.
+enum class InfeasibleRows {
+  Soften,  ///< solve again with one exactly penalised slack on all rows
+  Drop,    ///< solve again without the rows (the paper: the plan may enter a sphere)
+};
+
+constexpr const char* toString(InfeasibleRows rule) {
+  return rule == InfeasibleRows::Soften ? "soften" : "drop";
 }
 
 /// What a refused configuration got wrong.
@@ -120,7 +135,10 @@ constexpr const char* toString(ConfigIssue issue) {
   return "unknown";
 }
 
-/// Planner configuration. Defaults are the paper's values (§4).
+/// Planner configuration. The numbers default to the paper's values (§4);
+/// the row and smoothing rules default to the library's safer versions of
+/// the paper's, and paper() switches every one of them back (README: the
+/// paper preset and the default).
 template <typename Scalar>
 struct PlannerConfig {
   using Vector3 = Eigen::Matrix<Scalar, 3, 1>;
@@ -141,6 +159,15 @@ struct PlannerConfig {
   /// Extra solves allowed per step to add rows for plan samples that the
   /// first solve leaves inside a sphere (exact distance, not the linearisation).
   int max_refinements = 3;
+  /// The first step has no previous plan: true linearises its rows at the
+  /// unforced prediction; false (the paper) gives it no rows.
+  bool rows_at_first_step = true;
+  /// Sample N has no previous-plan sample at the same time: true linearises
+  /// its row at the previous plan's last state extrapolated one step; false
+  /// (the paper) gives it no row.
+  bool extrapolate_last_sample = true;
+  /// Hard QP infeasible because of its rows: soften them, or drop them (the paper).
+  InfeasibleRows infeasible_rows = InfeasibleRows::Soften;
   // -- path smoothing (eq. 20–21)
   SmoothingMode smoothing = SmoothingMode::Asynchronous;
   Scalar aps_threshold = Scalar(0.3);  ///< ē, m
@@ -169,6 +196,23 @@ struct PlannerConfig {
   /// BudgetExhausted with the previous plan or braking. 0 picks
   /// 10·(3N + 1), which the paper's scenarios stay below.
   int active_set_budget = 0;
+
+  /// The paper's algorithm as written (eq. 12–15, 20–21): rows only from the
+  /// previous step's prediction ŷ[j|k−1], j = 2 … N, at horizon index j − 1;
+  /// the first sample of each sphere strictly inside r, no activation margin,
+  /// no refinement rows, no rows at the first step; APS by eq. 21 alone; a
+  /// hard QP made infeasible by its rows is solved without them.
+  static PlannerConfig paper() {
+    PlannerConfig config;
+    config.row_policy = ObstacleRowPolicy::FirstCollision;
+    config.activation_margin = Scalar(0);
+    config.max_refinements = 0;
+    config.rows_at_first_step = false;
+    config.extrapolate_last_sample = false;
+    config.infeasible_rows = InfeasibleRows::Drop;
+    config.aps_measured_near_obstacles = false;
+    return config;
+  }
 };
 
 /// One obstacle row of a step: which obstacle, which horizon sample.
@@ -188,7 +232,7 @@ struct StepResult {
   detail::Matrix<Scalar, input_size, N> planned_inputs;    ///< 3×N, û₀ … û_{N−1}
   detail::Matrix<Scalar, state_size, N> predicted_states;  ///< 6×N, x̂₁ … x̂_N
   SmoothingDecision<Scalar> smoothing;  ///< fed state, APS error, reset
-  int num_rows = 0;                     ///< obstacle rows in the final QP
+  int num_rows = 0;                     ///< obstacle rows built (in the final QP unless dropped)
   std::array<ObstacleRowInfo, MaxRows> rows{};  ///< the first num_rows are used
   int qp_solves = 0;                    ///< QP solves this step (1 + refinements + soft)
   int active_set_changes = 0;           ///< summed over this step's solves (the budget's unit)
@@ -402,6 +446,7 @@ class Planner {
   typename Solver::ActiveSet warm_;  ///< shifted active set for the next solve
   int remaining_ = 0;                ///< active-set changes left this step
   bool row_overflow_ = false;
+  bool rows_dropped_ = false;     ///< this step's hard QP was solved without its rows
 
   Result result_;
 };

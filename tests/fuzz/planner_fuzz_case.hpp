@@ -99,6 +99,11 @@ mpc::PlannerConfig<Scalar> decodeConfig(Bytes& in) {
                             : mpc::ObstacleRowPolicy::EveryCollision;
   c.smoothing = flags & 2u ? mpc::SmoothingMode::Continuous : mpc::SmoothingMode::Asynchronous;
   c.aps_measured_near_obstacles = (flags & 4u) == 0;
+  if (flags & 64u) {  // the paper's row rules
+    c.rows_at_first_step = false;
+    c.extrapolate_last_sample = false;
+    c.infeasible_rows = mpc::InfeasibleRows::Drop;
+  }
   switch ((flags >> 3) % 8) {  // sampling time: tiny, huge, ordinary, invalid
     case 0: c.sampling_time = L::tiny(); break;
     case 1: c.sampling_time = Scalar(1e-9); break;
@@ -243,6 +248,8 @@ std::string describe(const mpc::PlannerConfig<Scalar>& c) {
     << " lower=" << vecString(c.input_lower) << " upper=" << vecString(c.input_upper)
     << " policy=" << mpc::toString(c.row_policy) << " smoothing=" << mpc::toString(c.smoothing)
     << " aps_near=" << c.aps_measured_near_obstacles << " margin=" << double(c.activation_margin)
+    << " first_rows=" << c.rows_at_first_step << " last_row=" << c.extrapolate_last_sample
+    << " infeasible=" << mpc::toString(c.infeasible_rows)
     << " aps=" << double(c.aps_threshold) << " slack=" << double(c.slack_penalty) << "/"
     << double(c.slack_weight) << " braking=" << double(c.braking_time)
     << " refinements=" << c.max_refinements << " reuse=" << c.max_plan_reuse
@@ -266,8 +273,8 @@ inline bool knownStatus(mpc::PlannerStatus s) {
   using S = mpc::PlannerStatus;
   switch (s) {
     case S::Success: case S::RefinementBudgetExhausted: case S::RowCapacityExceeded:
-    case S::ObstaclesSoftened: case S::InsideObstacle: case S::PreviousPlanUsed:
-    case S::Braking: case S::BudgetExhausted: case S::InvalidState: case S::InvalidReference:
+    case S::ObstaclesSoftened: case S::ObstacleRowsDropped: case S::InsideObstacle:
+    case S::PreviousPlanUsed: case S::Braking: case S::BudgetExhausted: case S::InvalidState: case S::InvalidReference:
     case S::InvalidConfig:
       return true;
     default: return false;  // NotRun and InvalidObstacle never come from step()
@@ -282,6 +289,7 @@ inline bool fallbackMatches(mpc::PlannerStatus s, mpc::Fallback f) {
     case S::Success: case S::RefinementBudgetExhausted: case S::RowCapacityExceeded:
       return f == F::None;
     case S::ObstaclesSoftened: case S::InsideObstacle: return f == F::SoftRows;
+    case S::ObstacleRowsDropped: return f == F::DroppedRows;
     case S::PreviousPlanUsed: return f == F::PreviousPlan;
     case S::BudgetExhausted: return f == F::PreviousPlan || f == F::Braking;
     case S::Braking: case S::InvalidState: case S::InvalidReference: case S::InvalidConfig:

@@ -315,17 +315,23 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::step(
   // that the plan still puts inside a sphere (exact distance), each solved
   // again from the last active set, within max_refinements.
   PlannerStatus status = PlannerStatus::Success;
-  bool soft = inside;
+  bool soft = inside && config_.infeasible_rows == InfeasibleRows::Soften;
+  rows_dropped_ = false;
   const auto solveStep = [&](bool warm) {
     QpStatus qp = solve(soft, warm);
     if (!soft && qp == QpStatus::Infeasible && result_.num_rows > 0) {
-      soft = true;
-      qp = solve(true, false);
+      if (config_.infeasible_rows == InfeasibleRows::Drop) {
+        rows_dropped_ = true;
+      } else {
+        soft = true;
+      }
+      qp = solve(soft, false);
     }
     return qp;
   };
   QpStatus qp = solveStep(has_plan_);
-  for (int refinement = 0; qp == QpStatus::Optimal && num_obstacles_ > 0; ++refinement) {
+  for (int refinement = 0; qp == QpStatus::Optimal && num_obstacles_ > 0 && !rows_dropped_;
+       ++refinement) {
     rollOut(x0, inputs_);
     if (clearance() >= -surfaceTolerance(-1)) break;
     if (refinement == config_.max_refinements) {
@@ -340,7 +346,10 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::step(
   }
   if (qp == QpStatus::Optimal) {
     plan_reuses_ = 0;
-    if (soft) {
+    if (rows_dropped_) {
+      result_.fallback = Fallback::DroppedRows;
+      status = PlannerStatus::ObstacleRowsDropped;
+    } else if (soft) {
       result_.fallback = Fallback::SoftRows;
       status = inside ? PlannerStatus::InsideObstacle : PlannerStatus::ObstaclesSoftened;
     }
@@ -494,8 +503,10 @@ bool Planner<N, Scalar, MaxObstacles, MaxRows>::addRow(int obstacle, int sample,
 // kept are the earliest samples', whichever sphere they belong to.
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 void Planner<N, Scalar, MaxObstacles, MaxRows>::collectRows(const StateVector& x0) {
+  if (!has_plan_ && !config_.rows_at_first_step) return;
+  const int last = has_plan_ && !config_.extrapolate_last_sample ? N - 1 : N;
   std::array<bool, static_cast<std::size_t>(MaxObstacles)> has_row{};
-  for (int i = 1; i <= N; ++i) {
+  for (int i = 1; i <= last; ++i) {
     const Position<Scalar> point = points_.col(i - 1);
     for (int o = 0; o < num_obstacles_; ++o) {
       const auto& ob = obstacles_[static_cast<std::size_t>(o)];
@@ -562,7 +573,7 @@ void Planner<N, Scalar, MaxObstacles, MaxRows>::rollOut(const StateVector& x0,
 // what is left of the step's budget.
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 QpStatus Planner<N, Scalar, MaxObstacles, MaxRows>::solve(bool soft, bool warm) {
-  const int m = result_.num_rows;
+  const int m = rows_dropped_ ? 0 : result_.num_rows;
   gradient_(slack) = soft ? config_.slack_penalty : Scalar(0);
   rows_t_.row(slack).head(m).setConstant(soft ? Scalar(1) : Scalar(0));
   hard_directions_.row(slack).head(m).setConstant(soft ? Scalar(1) / config_.slack_weight
