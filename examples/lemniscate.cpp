@@ -46,6 +46,7 @@ struct Options {
   std::string plant = "linear";
   std::string preset = "default";
   std::string policy;     ///< empty: the preset's
+  std::string clearance;           ///< samples, continuous; empty: the preset's
   std::vector<std::string> kicks;  ///< --kick STEP:AX,AY,AZ, each
   int steps = 0;                   ///< 0: the scenario's
   std::string record_qp;  ///< --record-qp FILE
@@ -136,6 +137,7 @@ nlohmann::json metricsJson(const Run& run, const Options& options) {
   j["max_error"] = number(m.max_error);
   j["min_obstacle_distance"] = numbers(m.min_obstacle_distance);
   j["min_obstacle_distance_between_samples"] = numbers(m.min_obstacle_distance_between_samples);
+  j["min_obstacle_distance_continuous"] = numbers(m.min_obstacle_distance_continuous);
   j["max_abs_u"] = number(m.max_abs_u);
   j["jerk_sum"] = number(m.jerk_sum);
   j["max_du"] = number(m.max_du);
@@ -207,8 +209,10 @@ void printTable(const std::vector<Run>& runs) {
     const std::string n = std::to_string(o + 1);
     add("min distance to obstacle " + n + ", samples [m]",
         [&](const auto& m) { return entry(m.min_obstacle_distance, o); });
-    add("min distance to obstacle " + n + ", between [m]",
+    add("min distance to obstacle " + n + ", chords [m]",
         [&](const auto& m) { return entry(m.min_obstacle_distance_between_samples, o); });
+    add("min distance to obstacle " + n + ", path [m]",
+        [&](const auto& m) { return entry(m.min_obstacle_distance_continuous, o); });
   }
   add("max |u| [m/s^2]", [](const auto& m) { return fixed(m.max_abs_u, 4); });
   add("sum |du|^2 [m^2/s^4]", [](const auto& m) { return fixed(m.jerk_sum, 4); });
@@ -374,6 +378,10 @@ int main(int argc, char** argv) {
   app.add_option("--policy", o.policy,
                  "Which predicted samples get an obstacle row (default: the preset's)")
       ->check(CLI::IsMember({"first-collision", "every-collision"}));
+  app.add_option("--clearance", o.clearance,
+                 "Keep outside the spheres the plan's samples or its continuous path "
+                 "(default: the preset's)")
+      ->check(CLI::IsMember({"samples", "continuous"}));
   app.add_option("--kick", o.kicks,
                  "STEP:AX,AY,AZ: an extra acceleration (m/s^2) on the plant during step STEP; "
                  "repeatable, replaces the scenario's disturbances")
@@ -410,6 +418,7 @@ int main(int argc, char** argv) {
   for (const auto& text : o.kicks) kicks.push_back(*parseKick(text));
   run_options.seed = o.seed;
   if (app.count("--margin") > 0) run_options.activation_margin = o.margin;
+  if (!o.clearance.empty()) run_options.continuous_clearance = o.clearance == "continuous";
   run_options.record_qp = o.record_qp;
 
   const fs::path dir(o.out);

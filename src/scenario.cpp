@@ -83,6 +83,23 @@ double segmentDistance(const Vector3& a, const Vector3& b, const Vector3& o) {
   return (a + t * ab - o).norm();
 }
 
+double continuousDistance(const Vector6& from, const Vector6& to, double h,
+                          const Obstacle<double>& obstacle, double start_time) {
+  // The constant acceleration that carries `from` to `to` in h (for the
+  // linear plant: the command plus the disturbance).
+  const Vector3 p0 = from.head<3>();
+  const Vector3 v0 = from.tail<3>();
+  const Vector3 a = 2.0 * (to.head<3>() - p0 - h * v0) / (h * h);
+  double least = std::numeric_limits<double>::infinity();
+  for (int j = 0; j <= 50; ++j) {
+    const double tau = h * j / 50.0;
+    const Vector3 p = p0 + tau * v0 + 0.5 * tau * tau * a;
+    const Vector3 centre = obstacle.centre + (start_time + tau) * obstacle.velocity;
+    least = std::min(least, (p - centre).norm());
+  }
+  return least;
+}
+
 namespace {
 
 double median(std::vector<double> v) {
@@ -113,6 +130,7 @@ RunMetrics computeMetrics(const Scenario& scenario, const std::vector<StepRecord
   const std::size_t num_obstacles = scenario.obstacles.size();
   m.min_obstacle_distance.assign(num_obstacles, std::numeric_limits<double>::infinity());
   m.min_obstacle_distance_between_samples = m.min_obstacle_distance;
+  m.min_obstacle_distance_continuous = m.min_obstacle_distance;
   double sse = 0.0;
   double sse_after = 0.0;
   int after = 0;
@@ -149,6 +167,10 @@ RunMetrics computeMetrics(const Scenario& scenario, const std::vector<StepRecord
             std::min(m.min_obstacle_distance_between_samples[o],
                      segmentDistance(s.true_state.head<3>(),
                                      steps[k + 1].true_state.head<3>(), c));
+        m.min_obstacle_distance_continuous[o] = std::min(
+            m.min_obstacle_distance_continuous[o],
+            continuousDistance(s.true_state, steps[k + 1].true_state, scenario.sampling_time,
+                               scenario.obstacles[o], s.time));
       }
     }
   }

@@ -69,6 +69,7 @@ struct RunOptions {
   std::optional<ObstacleRowPolicy> policy;  ///< overrides the preset's
   std::optional<SmoothingMode> smoothing;  ///< overrides the scenario's
   std::optional<double> activation_margin;  ///< overrides the planner default
+  std::optional<bool> continuous_clearance;  ///< overrides the preset's
   unsigned seed = 1;                        ///< measurement noise
   RigidBodyPlantSettings rigid_body;        ///< for PlantKind::RigidBody
   /// Non-empty: append every step's hard QP that the planner solved
@@ -110,6 +111,9 @@ struct RunMetrics {
   double max_error = 0.0;           ///< m
   std::vector<double> min_obstacle_distance;  ///< per obstacle, true path at samples, m
   std::vector<double> min_obstacle_distance_between_samples;  ///< along straight segments, m
+  /// along the flown path between samples (constant acceleration over each
+  /// step, through the recorded states; exact for the linear plant) at h/50, m
+  std::vector<double> min_obstacle_distance_continuous;
   double max_abs_u = 0.0;           ///< max |u| over axes and steps, m/s²
   double jerk_sum = 0.0;            ///< Σ‖u[k] − u[k−1]‖² (u[−1] = 0)
   double max_du = 0.0;              ///< max ‖u[k] − u[k−1]‖

@@ -24,6 +24,12 @@ namespace mpc::sim {
 /// Distance from o to the segment [a, b].
 double segmentDistance(const Vector3& a, const Vector3& b, const Vector3& o);
 
+/// Least distance to the obstacle's centre along the path from state `from`
+/// to state `to` over h with constant acceleration, sampled at h/50; the
+/// obstacle moves on from its position at `start_time`.
+double continuousDistance(const Vector6& from, const Vector6& to, double h,
+                          const Obstacle<double>& obstacle, double start_time);
+
 template <int N>
 RunResult runWithHorizon(const Scenario& scenario, const RunOptions& options,
                          SmoothingMode smoothing) {
@@ -36,6 +42,7 @@ RunResult runWithHorizon(const Scenario& scenario, const RunOptions& options,
   if (options.policy) config.row_policy = *options.policy;
   config.smoothing = smoothing;
   if (options.activation_margin) config.activation_margin = *options.activation_margin;
+  if (options.continuous_clearance) config.continuous_clearance = *options.continuous_clearance;
   // The planner is large for big N: keep it off the stack.
   auto planner = std::make_unique<Planner<N>>(config);
   if (planner->status() != PlannerStatus::Success) {
@@ -157,6 +164,12 @@ RunResult runWithHorizon(const Scenario& scenario, const RunOptions& options,
     run.metrics.min_obstacle_distance_between_samples[o] =
         std::min(run.metrics.min_obstacle_distance_between_samples[o],
                  segmentDistance(last, x.head<3>(), scenario.obstacles[o].centre));
+    if (!run.steps.empty()) {
+      run.metrics.min_obstacle_distance_continuous[o] = std::min(
+          run.metrics.min_obstacle_distance_continuous[o],
+          continuousDistance(run.steps.back().true_state, x, h, scenario.obstacles[o],
+                             run.steps.back().time));
+    }
   }
   return run;
 }

@@ -88,7 +88,7 @@ std::string stem(std::string label) {
 const std::vector<std::string> metric_keys{
     "rmse",        "rmse_after_takeoff",
     "max_error",   "min_obstacle_distance",
-    "min_obstacle_distance_between_samples",
+    "min_obstacle_distance_between_samples", "min_obstacle_distance_continuous",
     "max_abs_u",   "jerk_sum",
     "max_du",      "aps_resets",
     "aps_reset_steps", "obstacle_steps",
@@ -144,6 +144,8 @@ void checkJson(const json& j, const mpc::sim::RunResult& run, const mpc::sim::Ru
   checkDistances(j.at("min_obstacle_distance_between_samples"),
                  m.min_obstacle_distance_between_samples,
                  "min_obstacle_distance_between_samples");
+  checkDistances(j.at("min_obstacle_distance_continuous"), m.min_obstacle_distance_continuous,
+                 "min_obstacle_distance_continuous");
   checkNumber(j.at("max_abs_u"), m.max_abs_u, "max_abs_u");
   checkNumber(j.at("jerk_sum"), m.jerk_sum, "jerk_sum");
   checkNumber(j.at("max_du"), m.max_du, "max_du");
@@ -249,6 +251,11 @@ TEST_CASE("lemniscate example: the options reach the harness", "[example]") {
     options.preset = mpc::sim::Preset::Paper;
     checkScenario("obstacle", "--preset paper", options);
   }
+  SECTION("sampled clearance") {
+    mpc::sim::RunOptions options;
+    options.continuous_clearance = false;
+    checkScenario("obstacle", "--clearance samples", options);
+  }
   SECTION("kicks replace the scenario's disturbances; steps") {
     checkScenario("full", "--kick 5:0,1.5,0 --kick 7:0.5,0,-1 --kick 7:0,0,0.25 --steps 30",
                   mpc::sim::RunOptions{}, [](mpc::sim::Scenario& s) {
@@ -281,6 +288,7 @@ TEST_CASE("lemniscate example: bad options fail with a message", "[example]") {
                                     "--scenario nope", "--margin -1", "--preset nope",
                                     "--kick 3:1,2", "--kick x:1,2,3", "--kick 3:1,2,3,4",
                                     "--kick -1:0,0,0", "--kick 3:nan,0,0", "--steps 0",
+                                    "--clearance sometimes",
                                     "extra-argument");
   CAPTURE(args);
   TempDir dir;

@@ -132,6 +132,8 @@ using Planner10 = mpc::Planner<kN>;
 // matching reference: the first (obstacle-free) plan is the straight line
 // ŷ[i|0] = (0.2 i, 0, 1). The second step is fed exactly x̂[1|0], so APS
 // plans from it and its plan covers the same absolute times shifted by one.
+// The rows of eq. 12-15 enforce r itself with continuous clearance off (its
+// inflated radius has tests of its own below).
 struct StraightLine {
   mpc::PlannerConfig<double> config;
   std::unique_ptr<Planner10> planner;
@@ -139,9 +141,10 @@ struct StraightLine {
   Eigen::Matrix<double, 6, kN> first_plan;
 
   explicit StraightLine(mpc::ObstacleRowPolicy policy = mpc::ObstacleRowPolicy::EveryCollision,
-                        double margin = 0.05) {
+                        double margin = 0.05, bool continuous = false) {
     config.row_policy = policy;
     config.activation_margin = margin;
+    config.continuous_clearance = continuous;
     planner = std::make_unique<Planner10>(config);
   }
   Eigen::Matrix<double, 3, kN> reference(int step) const {
@@ -404,4 +407,89 @@ TEST_CASE("obstacles: several obstacles give rows tagged with their index", "[ob
   CHECK(line.now(2)(1) == Approx(0.02 - 0.05).margin(1e-7));
   CHECK(line.now(6)(2) == Approx(1.0 - 0.02 + 0.05).margin(1e-7));
   CHECK(line.planner->numObstacles() == 2);
+}
+
+TEST_CASE("obstacles: the path bound never exceeds the path's distance, and R keeps the path out",
+          "[obstacles][continuous]") {
+  std::mt19937 rng(17);
+  int inflated_cases = 0;
+  for (int trial = 0; trial < 4000; ++trial) {
+    const double h = plantest::uniform(rng, 0.01, 0.5);
+    const double input_limit = plantest::uniform(rng, 0.1, 5.0);
+    const Vector3 p = plantest::randomVector(rng, 3, 1.0);
+    const Vector3 v = plantest::randomVector(rng, 3, 3.0);
+    Vector3 u = plantest::randomVector(rng, 3, 1.0);
+    u *= input_limit * plantest::uniform(rng, 0.0, 1.0) / std::max(u.norm(), 1e-12);
+    const Vector3 centre = plantest::randomVector(rng, 3, 1.0);
+    const Vector3 centre_velocity = trial % 2 ? plantest::randomVector(rng, 3, 1.0) : Vector3::Zero();
+    // Relative to the moving centre: a(τ) = (p − O) + (v − v_O)τ + ½uτ².
+    const auto at = [&](double tau) -> Vector3 {
+      return p - centre + (v - centre_velocity) * tau + 0.5 * tau * tau * u;
+    };
+    double dense = std::numeric_limits<double>::infinity();
+    for (int j = 0; j <= 2000; ++j) dense = std::min(dense, at(h * j / 2000.0).norm());
+    const Position from = at(0.0);
+    const Position to = at(h);
+    const double deviation = mpc::chordDeviation(u.norm(), h);
+    CAPTURE(trial);
+    CHECK(mpc::pathClearanceBound<double>(from, to, deviation) <= dense + 1e-12);
+    // The radius r that R = min(‖a‖, ‖b‖) protects with the largest input.
+    const double chord = (to - from).norm();
+    const double ends = std::min(from.norm(), to.norm());
+    const double largest = mpc::chordDeviation(input_limit, h);
+    const double r = std::sqrt(std::max(0.0, ends * ends - 0.25 * chord * chord)) - largest;
+    if (r > 0.0) {
+      ++inflated_cases;
+      CHECK(mpc::inflatedRadius(r, largest, chord) == Approx(ends).epsilon(1e-12));
+      CHECK(dense >= r - 1e-12);
+    }
+  }
+  CHECK(inflated_cases > 1000);
+  // Overflow-safe: far away stays far away; NaN stays NaN.
+  const Position far(1e300, 0, 0);
+  CHECK(mpc::pathClearanceBound<double>(far, Position(far + Position(0, 1e300, 0)), 0.0) ==
+        Approx(1e300));
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  CHECK(std::isnan(mpc::pathClearanceBound<double>(Position(nan, 0, 0), far, 0.0)));
+}
+
+TEST_CASE("obstacles: with continuous clearance a row enforces the inflated radius",
+          "[obstacles][planner][continuous]") {
+  StraightLine line(mpc::ObstacleRowPolicy::EveryCollision, 0.05, true);
+  line.firstStep();
+  const double r = 0.05;
+  const int j = 5;
+  const Position centre = line.planned(j) + Position(0, 0.04, 0);
+  line.secondStep({sphere(centre, r)});
+  const auto& res = line.planner->result();
+  REQUIRE(res.num_rows >= 1);
+  CHECK(res.rows[0].sample == j - 1);
+  // Chords of the straight line: 0.2 m; ū = ‖(1, 1, 1)‖ m/s².
+  const double h = line.config.sampling_time;
+  const double expected_radius =
+      std::sqrt(std::pow(r + std::sqrt(3.0) * h * h / 8.0, 2) + 0.1 * 0.1);
+  Position n;
+  mpc::tangentNormal<double>(line.planned(j), centre, Position::UnitX(), n);
+  const Position free =
+      plantest::rollStates(res.smoothing.fed_state, Eigen::VectorXd::Zero(3 * kN), h)
+          .col(j - 2)
+          .head<3>();
+  CHECK(line.planner->lastQp().row_lower(0) ==
+        Approx(expected_radius + n.dot(centre - free)).margin(1e-12));
+  // The plan's continuous path (from the fed state, densely) keeps r.
+  REQUIRE(res.status == mpc::PlannerStatus::Success);
+  Vector6 x = res.smoothing.fed_state;
+  double dense = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < kN; ++i) {
+    const Vector3 u = res.planned_inputs.col(i);
+    for (int s = 0; s <= 100; ++s) {
+      const double tau = h * s / 100.0;
+      dense = std::min(dense,
+                       (x.head<3>() + tau * x.tail<3>() + 0.5 * tau * tau * u - centre).norm());
+    }
+    x = plantest::integrate<double>(x, u, h);
+  }
+  CHECK(dense >= r - 1e-9);
+  CHECK(res.min_clearance >= -1e-9);
+  CHECK(res.min_clearance <= dense - r + 1e-12);  // a lower bound
 }

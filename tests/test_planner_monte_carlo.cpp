@@ -14,6 +14,7 @@
 
 #include "planner_test_utils.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <map>
@@ -205,17 +206,43 @@ void runOnce(Planner20& planner, int config_index, unsigned seed, const Harshnes
         counts.fail(counts.inconsistent_plan, at + ": predicted states are not the rolled plan");
       }
     }
-    // Exact clearance of the plan against the spheres at each sample's time.
+    // The plan's clearance against the spheres, recomputed: per step, the
+    // chord of the positions relative to the moving centre at its closest,
+    // less ‖u‖h²/8 (continuous clearance: obstacles.hpp); and a clean plan's
+    // path sampled densely, which must keep r itself.
     double least = std::numeric_limits<double>::infinity();
     for (int i = 1; i <= kN; ++i) {
+      const Vector6 before = i == 1 ? Vector6(res.smoothing.fed_state)
+                                    : Vector6(res.predicted_states.col(i - 2));
+      const Vector3 u = res.planned_inputs.col(i - 1);
       for (const auto& o : obstacles) {
-        const Vector3 centre = o.centre + (i * kH) * o.velocity;
-        const double d = (res.predicted_states.col(i - 1).head<3>() - centre).norm();
-        least = std::min(least, d - o.radius);
+        const auto centreAt = [&](double t) -> Vector3 { return o.centre + t * o.velocity; };
+        const Vector3 end = res.predicted_states.col(i - 1).head<3>();
+        const double d = (end - centreAt(i * kH)).norm();
+        const Vector3 a = before.head<3>() - centreAt((i - 1) * kH);
+        const Vector3 b = end - centreAt(i * kH);
+        const double t = (b - a).squaredNorm() > 0.0
+                             ? std::clamp(-a.dot(b - a) / (b - a).squaredNorm(), 0.0, 1.0)
+                             : 0.0;
+        const double bound = (a + t * (b - a)).norm() - u.norm() * kH * kH / 8.0;
+        least = std::min(least, (config.continuous_clearance ? bound : d) - o.radius);
         if (mpc::isClean(status) && d < o.radius - 1e-6) {
           std::ostringstream msg;
           msg << at << ": clean plan sample " << i << " at distance " << d << " < r " << o.radius;
           counts.fail(counts.clean_intrusions, msg.str());
+        }
+        if (mpc::isClean(status) && config.continuous_clearance) {
+          for (int j = 1; j < 20; ++j) {
+            const double tau = kH * j / 20.0;
+            const Vector3 p = before.head<3>() + tau * before.tail<3>() + 0.5 * tau * tau * u;
+            const double dp = (p - centreAt((i - 1) * kH + tau)).norm();
+            if (dp < o.radius - 1e-6) {
+              std::ostringstream msg;
+              msg << at << ": clean plan's path after sample " << i - 1 << " at distance " << dp
+                  << " < r " << o.radius;
+              counts.fail(counts.clean_intrusions, msg.str());
+            }
+          }
         }
       }
     }

@@ -370,3 +370,32 @@ TEST_CASE("scenario tracking: Planner<20, float> follows Planner<20, double>", "
   CHECK(worst_harness < 1e-12);
   CHECK(rmse_double == Approx(run.metrics.rmse_after_takeoff).epsilon(1e-9));
 }
+
+TEST_CASE("scenarios: the flown path keeps r_min between samples, not only at them",
+          "[scenario][continuous]") {
+  const std::string name = GENERATE(from_range(mpc::sim::scenarioNames()));
+  const auto scenario = mpc::sim::makeScenario(name);
+  for (const auto& run : runAll(name)) {
+    INFO(describe(run));
+    checkSane(run);
+    for (std::size_t o = 0; o < scenario->obstacles.size(); ++o) {
+      CHECK(run.metrics.min_obstacle_distance_continuous[o] >= scenario->obstacles[o].radius - 1e-6);
+      CHECK(run.metrics.min_obstacle_distance_continuous[o] <=
+            run.metrics.min_obstacle_distance[o] + 1e-12);  // the samples are on the path
+    }
+    // What it costs: the same run keeping only the samples out.
+    RunOptions sampled;
+    sampled.continuous_clearance = false;
+    for (const auto& before : runAll(name, sampled)) {
+      if (before.label != run.label) continue;
+      std::ostringstream report;
+      report << run.label << ": rmse after take-off " << before.metrics.rmse_after_takeoff
+             << " m (samples) -> " << run.metrics.rmse_after_takeoff << " m (continuous)";
+      for (std::size_t o = 0; o < scenario->obstacles.size(); ++o) {
+        report << "; path clearance " << before.metrics.min_obstacle_distance_continuous[o]
+               << " -> " << run.metrics.min_obstacle_distance_continuous[o] << " m";
+      }
+      WARN(report.str());
+    }
+  }
+}

@@ -4,6 +4,7 @@
 
 #include <mpc/model.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -78,6 +79,69 @@ Scalar tangentNormal(const Position<Scalar>& point, const Position<Scalar>& cent
                                   : Position<Scalar>::UnitZ();
   }
   return distance;
+}
+
+// Continuous-time clearance (beyond the paper, which keeps only the samples
+// outside). Over one step the model flies p(τ) = pᵢ + vᵢτ + ½uᵢτ², τ ∈ [0, h],
+// relative to a constant-velocity centre as well. Against the chord
+// c(τ) = pᵢ + (pᵢ₊₁ − pᵢ)τ/h it deviates by p(τ) − c(τ) = ½uᵢτ(τ − h), at most
+// ‖uᵢ‖h²/8 (at τ = h/2). A chord whose ends a, b (taken from the centre) are
+// at least R from it stays at least √(R² − L²/4) away, L = ‖b − a‖:
+//     ‖(1−t)a + tb‖² = (1−t)‖a‖² + t‖b‖² − t(1−t)L² ≥ R² − L²/4.
+// So the path keeps r from the centre when both samples keep
+//     R = √((r + ū h²/8)² + L²/4),   ū ≥ ‖uᵢ‖,
+// the radius an obstacle row enforces (inflatedRadius), and a plan is checked
+// segment by segment with the exact chord distance minus ‖uᵢ‖h²/8
+// (pathClearanceBound).
+
+/// Largest distance between the model's path over one step and the chord of
+/// its two samples, for an acceleration of norm `input_norm` over `h`.
+template <typename Scalar>
+Scalar chordDeviation(Scalar input_norm, Scalar h) {
+  return input_norm * h * h / Scalar(8);
+}
+
+/// Radius R that keeps both samples of a step of chord length `chord` far
+/// enough out for the path between them to keep `radius` (`deviation`:
+/// chordDeviation of the largest input).
+template <typename Scalar>
+Scalar inflatedRadius(Scalar radius, Scalar deviation, Scalar chord) {
+  return detail::safeNorm(Eigen::Matrix<Scalar, 2, 1>(radius + deviation, chord / Scalar(2)));
+}
+
+namespace detail {
+/// The point of the segment [a, b] nearest the origin, computed on a, b
+/// scaled by their largest entry so that no square overflows or underflows
+/// (NaN when an end is not finite).
+template <typename Scalar>
+Position<Scalar> closestToOrigin(const Position<Scalar>& a, const Position<Scalar>& b) {
+  const Scalar scale = std::max(a.cwiseAbs().maxCoeff(), b.cwiseAbs().maxCoeff());
+  if (!(scale > Scalar(0)) || !std::isfinite(scale)) {
+    return scale == Scalar(0) ? Position<Scalar>::Zero()
+                              : Position<Scalar>::Constant(std::numeric_limits<Scalar>::quiet_NaN());
+  }
+  const Position<Scalar> sa = a / scale;
+  const Position<Scalar> chord = b / scale - sa;
+  const Scalar length2 = chord.squaredNorm();
+  Scalar t = length2 > Scalar(0) ? -sa.dot(chord) / length2 : Scalar(0);
+  t = std::min(Scalar(1), std::max(Scalar(0), t));
+  return scale * (sa + t * chord);
+}
+
+template <typename Scalar>
+Scalar segmentDistanceToOrigin(const Position<Scalar>& a, const Position<Scalar>& b) {
+  return safeNorm(closestToOrigin(a, b));
+}
+}  // namespace detail
+
+/// A lower bound on the distance between a moving centre and the model's path
+/// over one step: the chord of the relative positions at its start and end
+/// (`from`, `to`, each a position minus the centre at that time) at its
+/// closest, less the chord deviation of the step's input.
+template <typename Scalar>
+Scalar pathClearanceBound(const Position<Scalar>& from, const Position<Scalar>& to,
+                          Scalar deviation) {
+  return detail::segmentDistanceToOrigin(from, to) - deviation;
 }
 
 }  // namespace mpc

@@ -21,7 +21,8 @@ namespace mpc {
 /// rest; every status still comes with a finite command within the bounds.
 enum class PlannerStatus {
   NotRun,                     ///< no step yet
-  Success,                    ///< QP optimal; every predicted sample outside every sphere
+  Success,                    ///< QP optimal; the plan outside every sphere (its samples,
+                              ///< or its whole path with continuous_clearance)
   RefinementBudgetExhausted,  ///< QP optimal, but a predicted sample is still inside a
                               ///< sphere after config.max_refinements extra rows
   RowCapacityExceeded,        ///< more rows were wanted than MaxRows: the earliest
@@ -168,6 +169,11 @@ struct PlannerConfig {
   bool extrapolate_last_sample = true;
   /// Hard QP infeasible because of its rows: soften them, or drop them (the paper).
   InfeasibleRows infeasible_rows = InfeasibleRows::Soften;
+  /// true: keep the model's continuous path (constant acceleration over each
+  /// step) outside every sphere, not only its samples: each row enforces the
+  /// inflated radius of obstacles.hpp and the refinements check every step's
+  /// chord. false (the paper): the samples only.
+  bool continuous_clearance = true;
   // -- path smoothing (eq. 20–21)
   SmoothingMode smoothing = SmoothingMode::Asynchronous;
   Scalar aps_threshold = Scalar(0.3);  ///< ē, m
@@ -211,6 +217,7 @@ struct PlannerConfig {
     config.extrapolate_last_sample = false;
     config.infeasible_rows = InfeasibleRows::Drop;
     config.aps_measured_near_obstacles = false;
+    config.continuous_clearance = false;
     return config;
   }
 };
@@ -237,7 +244,9 @@ struct StepResult {
   int qp_solves = 0;                    ///< QP solves this step (1 + refinements + soft)
   int active_set_changes = 0;           ///< summed over this step's solves (the budget's unit)
   QpInfo<Scalar> qp;                    ///< info of the last QP solve
-  /// min over plan samples and spheres of ‖ŷᵢ − Oᵢ‖ − r (negative: inside), m
+  /// min over spheres of the plan's distance minus r (negative: inside), m: with
+  /// continuous_clearance a lower bound over its whole path from the fed
+  /// state on (pathClearanceBound), else over its samples ‖ŷᵢ − Oᵢ‖
   Scalar min_clearance = std::numeric_limits<Scalar>::infinity();
 };
 
@@ -395,10 +404,17 @@ class Planner {
   void linearisationPoints(const StateVector& x0);
   Position<Scalar> centreAt(int obstacle, int sample) const;
   Scalar surfaceTolerance(int obstacle) const;
-  bool addRow(int obstacle, int sample, const Position<Scalar>& point, const StateVector& x0);
+  Scalar rowRadius(int obstacle, Scalar chord) const;
+  template <typename Positions>
+  Scalar neighbourChord(int obstacle, int sample, const Positions& position) const;
+  Scalar segmentClearance(int obstacle, int sample, const StateVector& x0) const;
+  template <typename Positions>
+  Position<Scalar> passPoint(int obstacle, int sample, const Positions& position) const;
+  bool addRow(int obstacle, int sample, const Position<Scalar>& point, Scalar radius,
+              const StateVector& x0);
   void collectRows(const StateVector& x0);
   int addRowsForIntrusions(const StateVector& x0);
-  Scalar clearance() const;
+  Scalar clearance(const StateVector& x0) const;
   void rollOut(const StateVector& x0, const QpVector& inputs);
   QpStatus solve(bool soft, bool warm);
   void setWarmStart(bool same_step);
@@ -447,6 +463,7 @@ class Planner {
   int remaining_ = 0;                ///< active-set changes left this step
   bool row_overflow_ = false;
   bool rows_dropped_ = false;     ///< this step's hard QP was solved without its rows
+  Scalar deviation_ = Scalar(0);  ///< chordDeviation of the largest input (continuous clearance)
 
   Result result_;
 };

@@ -46,6 +46,11 @@ Planner<N, Scalar, MaxObstacles, MaxRows>::Planner(const Config& config) : confi
   const Scalar h = config_.sampling_time;
   for (int d = 0; d < N; ++d) phi_(d) = h * h * (Scalar(d) + Scalar(0.5));
   buildBounds();
+  if (config_.continuous_clearance) {
+    const Position<Scalar> largest =
+        config_.input_lower.cwiseAbs().cwiseMax(config_.input_upper.cwiseAbs());
+    deviation_ = chordDeviation(detail::safeNorm(largest), h);
+  }
   config_issue_ = factor();
   config_status_ = config_issue_ == ConfigIssue::None ? PlannerStatus::Success
                                                       : PlannerStatus::InvalidConfig;
@@ -333,13 +338,16 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::step(
   for (int refinement = 0; qp == QpStatus::Optimal && num_obstacles_ > 0 && !rows_dropped_;
        ++refinement) {
     rollOut(x0, inputs_);
-    if (clearance() >= -surfaceTolerance(-1)) break;
+    if (clearance(x0) >= -surfaceTolerance(-1)) break;
     if (refinement == config_.max_refinements) {
       if (!soft) status = PlannerStatus::RefinementBudgetExhausted;
       break;
     }
-    if (addRowsForIntrusions(x0) == 0) {
-      if (!soft) status = PlannerStatus::RowCapacityExceeded;
+    if (addRowsForIntrusions(x0) == 0) {  // full, or only the fixed start is too close
+      if (!soft) {
+        status = row_overflow_ ? PlannerStatus::RowCapacityExceeded
+                               : PlannerStatus::RefinementBudgetExhausted;
+      }
       break;
     }
     qp = solveStep(true);
@@ -459,10 +467,71 @@ Scalar Planner<N, Scalar, MaxObstacles, MaxRows>::surfaceTolerance(int obstacle)
 // Appends the row nᵀ(ŷ[i|k] − Oᵢ) ≥ r with ŷ[i|k] = C A^i x̄₀ + Φᵢ Û (eq. 14):
 // a = nᵀΦᵢ, entry φ_{i−1−j}·n at input j < i, and lA = r + nᵀ(Oᵢ − C A^i x̄₀);
 // its direction H⁻¹aᵀ from the stored H⁻¹Φᵀ.
+// The radius a row of this obstacle enforces for a sample whose steps have
+// chords up to `chord` long: r, or with continuous clearance the inflated R.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+Scalar Planner<N, Scalar, MaxObstacles, MaxRows>::rowRadius(int obstacle, Scalar chord) const {
+  const Scalar radius = obstacles_[static_cast<std::size_t>(obstacle)].radius;
+  return config_.continuous_clearance ? inflatedRadius(radius, deviation_, chord) : radius;
+}
+
+// The longer of the two chords next to sample i of a trajectory (position(j):
+// its sample j, 0 the start), relative to the obstacle's motion.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+template <typename Positions>
+Scalar Planner<N, Scalar, MaxObstacles, MaxRows>::neighbourChord(int obstacle, int sample,
+                                                                 const Positions& position) const {
+  const Position<Scalar> drift =
+      config_.sampling_time * obstacles_[static_cast<std::size_t>(obstacle)].velocity;
+  Scalar chord = detail::safeNorm(position(sample) - position(sample - 1) - drift);
+  if (sample < N) {
+    chord = std::max(chord, detail::safeNorm(position(sample + 1) - position(sample) - drift));
+  }
+  return chord;
+}
+
+// Where to linearise the row of a sample the plan puts too close: the point
+// of its two chords (relative to the moving centre) nearest the centre, at the
+// sample's time. A pass through a sphere then gets rows that all push the
+// same way, sideways, where its own samples' offsets would push the samples
+// before the centre back and those after it forward (often infeasible).
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+template <typename Positions>
+Position<Scalar> Planner<N, Scalar, MaxObstacles, MaxRows>::passPoint(
+    int obstacle, int sample, const Positions& position) const {
+  const auto relative = [&](int j) -> Position<Scalar> {
+    return position(j) - centreAt(obstacle, j);
+  };
+  Position<Scalar> nearest = detail::closestToOrigin(relative(sample - 1), relative(sample));
+  if (sample < N) {
+    const Position<Scalar> after = detail::closestToOrigin(relative(sample), relative(sample + 1));
+    if (detail::safeNorm(after) < detail::safeNorm(nearest)) nearest = after;
+  }
+  return centreAt(obstacle, sample) + nearest;
+}
+
+// Lower bound on the plan's distance to the obstacle over the step that ends
+// at sample i, minus its radius (NaN, from overflow, counts as −∞).
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+Scalar Planner<N, Scalar, MaxObstacles, MaxRows>::segmentClearance(int obstacle, int sample,
+                                                                   const StateVector& x0) const {
+  const Position<Scalar> start =
+      sample == 1 ? Position<Scalar>(x0.template head<3>())
+                  : Position<Scalar>(result_.predicted_states.col(sample - 2).template head<3>());
+  const Position<Scalar> end = result_.predicted_states.col(sample - 1).template head<3>();
+  const Scalar deviation = chordDeviation(
+      detail::safeNorm(inputs_.template segment<input_size>(input_size * (sample - 1))),
+      config_.sampling_time);
+  const Scalar bound = pathClearanceBound<Scalar>(start - centreAt(obstacle, sample - 1),
+                                                  end - centreAt(obstacle, sample), deviation);
+  const Scalar clearance = bound - obstacles_[static_cast<std::size_t>(obstacle)].radius;
+  return clearance == clearance ? clearance : -std::numeric_limits<Scalar>::infinity();
+}
+
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 bool Planner<N, Scalar, MaxObstacles, MaxRows>::addRow(int obstacle, int sample,
                                                        const Position<Scalar>& point,
-                                                       const StateVector& x0) {
+                                                       Scalar radius, const StateVector& x0) {
   if (result_.num_rows >= max_rows) {
     row_overflow_ = true;
     return false;
@@ -479,8 +548,7 @@ bool Planner<N, Scalar, MaxObstacles, MaxRows>::addRow(int obstacle, int sample,
   }
   const Position<Scalar> free_position =
       x0.template head<3>() + (Scalar(sample) * config_.sampling_time) * x0.template tail<3>();
-  row_lower_(k) = obstacles_[static_cast<std::size_t>(obstacle)].radius +
-                  normal.dot(centre - free_position);
+  row_lower_(k) = radius + normal.dot(centre - free_position);
   if (full_) {
     hard_directions_.col(k).head(num_inputs).noalias() =
         full_->hinv_phi_t.middleCols(input_size * (sample - 1), input_size) * normal;
@@ -505,50 +573,79 @@ template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 void Planner<N, Scalar, MaxObstacles, MaxRows>::collectRows(const StateVector& x0) {
   if (!has_plan_ && !config_.rows_at_first_step) return;
   const int last = has_plan_ && !config_.extrapolate_last_sample ? N - 1 : N;
+  const auto position = [&](int j) -> Position<Scalar> {
+    return j == 0 ? Position<Scalar>(x0.template head<3>()) : Position<Scalar>(points_.col(j - 1));
+  };
   std::array<bool, static_cast<std::size_t>(MaxObstacles)> has_row{};
   for (int i = 1; i <= last; ++i) {
     const Position<Scalar> point = points_.col(i - 1);
     for (int o = 0; o < num_obstacles_; ++o) {
-      const auto& ob = obstacles_[static_cast<std::size_t>(o)];
       if (config_.row_policy == ObstacleRowPolicy::FirstCollision &&
           has_row[static_cast<std::size_t>(o)]) {
         continue;
       }
-      if (detail::safeNorm(point - centreAt(o, i)) >= ob.radius + config_.activation_margin) {
+      const Scalar radius = rowRadius(o, neighbourChord(o, i, position));
+      if (detail::safeNorm(point - centreAt(o, i)) >= radius + config_.activation_margin) {
         continue;
       }
-      if (addRow(o, i, point, x0)) has_row[static_cast<std::size_t>(o)] = true;
+      if (addRow(o, i, point, radius, x0)) has_row[static_cast<std::size_t>(o)] = true;
     }
   }
 }
 
-// Rows for samples of the current plan that are inside a sphere, linearised
-// at those samples, earliest samples first. Returns how many were added.
+// Rows for the current plan where it enters a sphere, linearised there,
+// earliest first: at each sample inside; with continuous clearance, for each
+// step whose path may enter, at those of its samples closer than the radius
+// their rows enforce (one of them is, or the chord bound would hold; sample
+// 0, the start, is fixed). Returns how many were added.
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 int Planner<N, Scalar, MaxObstacles, MaxRows>::addRowsForIntrusions(const StateVector& x0) {
+  const auto position = [&](int j) -> Position<Scalar> {
+    return j == 0 ? Position<Scalar>(x0.template head<3>())
+                  : Position<Scalar>(result_.predicted_states.col(j - 1).template head<3>());
+  };
+  std::array<int, static_cast<std::size_t>(MaxObstacles)> last_row{};  // sample; 0: none
   int added = 0;
   for (int i = 1; i <= N; ++i) {
-    const Position<Scalar> point = result_.predicted_states.col(i - 1).template head<3>();
     for (int o = 0; o < num_obstacles_; ++o) {
-      const Scalar depth =
-          obstacles_[static_cast<std::size_t>(o)].radius - detail::safeNorm(point - centreAt(o, i));
-      if (depth <= surfaceTolerance(o)) continue;
-      if (!addRow(o, i, point, x0)) return added;
-      ++added;
+      const Scalar tolerance = surfaceTolerance(o);
+      const bool enters =
+          config_.continuous_clearance
+              ? segmentClearance(o, i, x0) < -tolerance
+              : obstacles_[static_cast<std::size_t>(o)].radius -
+                        detail::safeNorm(position(i) - centreAt(o, i)) > tolerance;
+      if (!enters) continue;
+      const int first = config_.continuous_clearance ? std::max(i - 1, 1) : i;
+      for (int j = std::max(first, last_row[static_cast<std::size_t>(o)] + 1); j <= i; ++j) {
+        const Scalar radius = rowRadius(o, neighbourChord(o, j, position));
+        if (config_.continuous_clearance &&
+            detail::safeNorm(position(j) - centreAt(o, j)) >= radius) {
+          continue;
+        }
+        const Position<Scalar> point =
+            config_.continuous_clearance ? passPoint(o, j, position) : position(j);
+        if (!addRow(o, j, point, radius, x0)) return added;
+        last_row[static_cast<std::size_t>(o)] = j;
+        ++added;
+      }
     }
   }
   return added;
 }
 
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
-Scalar Planner<N, Scalar, MaxObstacles, MaxRows>::clearance() const {
+Scalar Planner<N, Scalar, MaxObstacles, MaxRows>::clearance(const StateVector& x0) const {
   Scalar least = std::numeric_limits<Scalar>::infinity();
   for (int o = 0; o < num_obstacles_; ++o) {
     const Scalar radius = obstacles_[static_cast<std::size_t>(o)].radius;
     for (int i = 1; i <= N; ++i) {
-      const Scalar d = detail::safeNorm(result_.predicted_states.col(i - 1).template head<3>() -
-                                        centreAt(o, i));
-      least = std::min(least, d - radius);
+      Scalar d = config_.continuous_clearance
+                     ? segmentClearance(o, i, x0)
+                     : detail::safeNorm(result_.predicted_states.col(i - 1).template head<3>() -
+                                        centreAt(o, i)) -
+                           radius;
+      if (d != d) d = -std::numeric_limits<Scalar>::infinity();
+      least = std::min(least, d);
     }
   }
   return least;
@@ -678,7 +775,7 @@ void Planner<N, Scalar, MaxObstacles, MaxRows>::finishStep(const StateVector& x0
   }
   for (int i = 0; i < N; ++i) result_.planned_inputs.col(i) = inputs_.template segment<3>(3 * i);
   result_.command = inputs_.template head<3>();
-  result_.min_clearance = clearance();
+  result_.min_clearance = clearance(x0);
   previous_input_ = result_.command;
   last_num_rows_ = result_.num_rows;
   for (int k = 0; k < result_.num_rows; ++k) {
