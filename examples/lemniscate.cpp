@@ -49,6 +49,7 @@ struct Options {
   std::string clearance;           ///< samples, continuous; empty: the preset's
   std::vector<std::string> kicks;  ///< --kick STEP:AX,AY,AZ, each
   int steps = 0;                   ///< 0: the scenario's
+  double rate = 0.0;               ///< planner calls per second; 0: one per h
   std::string record_qp;  ///< --record-qp FILE
   int horizon = 20;
   unsigned seed = 1;
@@ -130,6 +131,7 @@ nlohmann::json metricsJson(const Run& run, const Options& options) {
   j["preset"] = options.preset;
   j["policy"] = options.policy;
   j["horizon"] = options.horizon;
+  if (options.rate > 0.0) j["rate_hz"] = options.rate;
   j["seed"] = options.seed;
   j["smoothing"] = mpc::toString(run.result.smoothing);
   j["rmse"] = number(m.rmse);
@@ -388,6 +390,11 @@ int main(int argc, char** argv) {
       ->check(kickFormat);
   app.add_option("--steps", o.steps, "Number of control steps (default: the scenario's)")
       ->check(CLI::PositiveNumber);
+  app.add_option("--rate", o.rate,
+                 "Planner calls per second through the timed step, the horizon keeping its h "
+                 "(default: one per h)")
+      ->check(CLI::PositiveNumber)
+      ->default_str("");
   app.add_option("--horizon", o.horizon, "MPC horizon N")
       ->check(oneOf(mpc::sim::supportedHorizons()));
   app.add_option("--seed", o.seed, "Seed of the measurement noise");
@@ -419,6 +426,7 @@ int main(int argc, char** argv) {
   run_options.seed = o.seed;
   if (app.count("--margin") > 0) run_options.activation_margin = o.margin;
   if (!o.clearance.empty()) run_options.continuous_clearance = o.clearance == "continuous";
+  if (app.count("--rate") > 0) run_options.rate_hz = o.rate;
   run_options.record_qp = o.record_qp;
 
   const fs::path dir(o.out);

@@ -139,7 +139,7 @@ RunMetrics computeMetrics(const Scenario& scenario, const std::vector<StepRecord
   for (std::size_t k = 0; k < steps.size(); ++k) {
     const StepRecord& s = steps[k];
     sse += s.error * s.error;
-    if (s.step >= 10) {
+    if (s.time >= 10.0 * scenario.sampling_time - 1e-9) {
       sse_after += s.error * s.error;
       ++after;
     }
@@ -169,7 +169,7 @@ RunMetrics computeMetrics(const Scenario& scenario, const std::vector<StepRecord
                                      steps[k + 1].true_state.head<3>(), c));
         m.min_obstacle_distance_continuous[o] = std::min(
             m.min_obstacle_distance_continuous[o],
-            continuousDistance(s.true_state, steps[k + 1].true_state, scenario.sampling_time,
+            continuousDistance(s.true_state, steps[k + 1].true_state, steps[k + 1].time - s.time,
                                scenario.obstacles[o], s.time));
       }
     }

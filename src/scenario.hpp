@@ -70,6 +70,12 @@ struct RunOptions {
   std::optional<SmoothingMode> smoothing;  ///< overrides the scenario's
   std::optional<double> activation_margin;  ///< overrides the planner default
   std::optional<bool> continuous_clearance;  ///< overrides the preset's
+  /// Planner calls per second (the timed step); empty: one per h. The horizon
+  /// keeps its h; the plant moves between calls, a disturbance acts during
+  /// the calls that start within its step [kh, (k+1)h).
+  std::optional<double> rate_hz;
+  /// Each call period drawn uniformly within ±jitter of 1/rate (linear plant).
+  double jitter = 0.0;
   unsigned seed = 1;                        ///< measurement noise
   RigidBodyPlantSettings rigid_body;        ///< for PlantKind::RigidBody
   /// Non-empty: append every step's hard QP that the planner solved
@@ -80,15 +86,16 @@ struct RunOptions {
 /// Horizons compiled into the harness.
 const std::vector<int>& supportedHorizons();
 
-/// One control step of a run, as it happened.
+/// One planner call of a run, as it happened (one per control step h, or
+/// per call period with RunOptions::rate_hz).
 struct StepRecord {
-  int step = 0;
-  double time = 0.0;           ///< kh, s
+  int step = 0;                ///< call index
+  double time = 0.0;           ///< when the call was made, s
   Vector6 true_state = Vector6::Zero();  ///< plant state at kh
   Vector6 measured = Vector6::Zero();    ///< what the planner was given
   Vector6 fed = Vector6::Zero();         ///< what the MPC planned from (APS)
-  Vector3 reference = Vector3::Zero();   ///< desired position at (k+1)h
-  Vector3 command = Vector3::Zero();     ///< acceleration applied over [kh, (k+1)h)
+  Vector3 reference = Vector3::Zero();   ///< desired position at the next call's time
+  Vector3 command = Vector3::Zero();     ///< acceleration applied until the next call
   Vector3 disturbance = Vector3::Zero();
   double aps_error = 0.0;
   bool aps_reset = false;
@@ -101,13 +108,13 @@ struct StepRecord {
   double solve_us = 0.0;
   PlannerStatus status = PlannerStatus::NotRun;
   Fallback fallback = Fallback::None;
-  double error = 0.0;  ///< ‖p((k+1)h) − reference‖ after the step
+  double error = 0.0;  ///< ‖p − reference‖ at the next call's time
 };
 
 /// The metrics of DESIGN.md §5 (the keys of the example's JSON).
 struct RunMetrics {
   double rmse = 0.0;                ///< over all steps, m
-  double rmse_after_takeoff = 0.0;  ///< steps k ≥ 10, m
+  double rmse_after_takeoff = 0.0;  ///< calls from time 10h on, m
   double max_error = 0.0;           ///< m
   std::vector<double> min_obstacle_distance;  ///< per obstacle, true path at samples, m
   std::vector<double> min_obstacle_distance_between_samples;  ///< along straight segments, m

@@ -59,8 +59,19 @@ RunResult runWithHorizon(const Scenario& scenario, const RunOptions& options,
   std::mt19937 rng(options.seed);
   std::normal_distribution<double> gauss(0.0, 1.0);
 
+  // The calls: one per h, or at options.rate_hz, each period within
+  // ±options.jitter of 1/rate.
+  const double period = options.rate_hz ? 1.0 / *options.rate_hz : h;
+  if (!(period > 0.0) || !std::isfinite(period) || !(options.jitter >= 0.0) ||
+      !(options.jitter < 1.0) || (options.jitter > 0.0 && options.plant != PlantKind::Linear)) {
+    run.error = "rate must be > 0, jitter in [0, 1) and only with the linear plant";
+    return run;
+  }
+  std::uniform_real_distribution<double> jitter(-options.jitter, options.jitter);
+  const double duration = scenario.steps * h;
+
   RigidBodyPlantSettings rigid = options.rigid_body;
-  rigid.control_period = h;
+  rigid.control_period = period;
   RigidBodyPlant rigid_plant(rigid);
   AttitudeThrustMapSettings<double> map_settings;
   map_settings.mass = rigid.mass;
@@ -94,8 +105,11 @@ RunResult runWithHorizon(const Scenario& scenario, const RunOptions& options,
   }
 
   Eigen::Matrix<double, 3, N> reference;
-  for (int k = 0; k < scenario.steps; ++k) {
-    const double t = k * h;
+  const bool timed = options.rate_hz.has_value();
+  double t = 0.0;
+  for (int k = 0; timed ? t < duration - 1e-9 : k < scenario.steps; ++k) {
+    if (!timed) t = k * h;
+    const double dt = options.jitter > 0.0 ? period * (1.0 + jitter(rng)) : period;
     StepRecord rec;
     rec.step = k;
     rec.time = t;
@@ -107,9 +121,10 @@ RunResult runWithHorizon(const Scenario& scenario, const RunOptions& options,
         rec.measured(3 + i) += scenario.velocity_noise * gauss(rng);
     }
     sampleHorizon(lemniscate, t, h, reference);
-    rec.reference = reference.col(0);
+    rec.reference = timed ? lemniscate(t + dt) : Vector3(reference.col(0));
     const auto started = std::chrono::steady_clock::now();
-    rec.status = planner->step(rec.measured, reference);
+    rec.status = timed ? planner->step(t, rec.measured, reference)
+                       : planner->step(rec.measured, reference);
     rec.solve_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - started).count();
     const auto& result = planner->result();
     if (record.is_open() && result.fallback == Fallback::None) {
@@ -140,12 +155,13 @@ RunResult runWithHorizon(const Scenario& scenario, const RunOptions& options,
     for (const auto& o : scenario.obstacles) {
       rec.obstacle_distance = std::min(rec.obstacle_distance, (x.head<3>() - o.centre).norm());
     }
+    const int control_step = timed ? static_cast<int>(std::floor(t / h + 1e-9)) : k;
     for (const auto& d : scenario.disturbances) {
-      if (d.step == k) rec.disturbance += d.acceleration;
+      if (d.step == control_step) rec.disturbance += d.acceleration;
     }
     // Plant: the model itself, or the rigid body behind the exact map.
     if (options.plant == PlantKind::Linear) {
-      x = stepModel<double>(x, rec.command + rec.disturbance, h);
+      x = stepModel<double>(x, rec.command + rec.disturbance, timed ? dt : h);
     } else {
       AttitudeCommand<double> cmd;
       map.exact(rec.command, cmd);
@@ -154,6 +170,7 @@ RunResult runWithHorizon(const Scenario& scenario, const RunOptions& options,
     }
     rec.error = (x.head<3>() - rec.reference).norm();
     run.steps.push_back(rec);
+    if (timed) t += dt;
   }
   run.metrics = computeMetrics(scenario, run.steps);
   // The final state's distance counts too: append it to the per-sample minimum.
@@ -165,9 +182,11 @@ RunResult runWithHorizon(const Scenario& scenario, const RunOptions& options,
         std::min(run.metrics.min_obstacle_distance_between_samples[o],
                  segmentDistance(last, x.head<3>(), scenario.obstacles[o].centre));
     if (!run.steps.empty()) {
+      const double last_period =
+          (timed ? t : scenario.steps * h) - run.steps.back().time;
       run.metrics.min_obstacle_distance_continuous[o] = std::min(
           run.metrics.min_obstacle_distance_continuous[o],
-          continuousDistance(run.steps.back().true_state, x, h, scenario.obstacles[o],
+          continuousDistance(run.steps.back().true_state, x, last_period, scenario.obstacles[o],
                              run.steps.back().time));
     }
   }

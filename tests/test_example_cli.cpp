@@ -94,8 +94,8 @@ const std::vector<std::string> metric_keys{
     "aps_reset_steps", "obstacle_steps",
     "fallbacks",   "qp_iterations_max",
     "solve_us_median", "solve_us_max"};
-const std::set<std::string> optional_keys{"label",   "scenario", "preset",   "plant",   "policy",
-                                          "horizon", "seed",     "smoothing"};
+const std::set<std::string> optional_keys{"label", "scenario", "preset", "plant",  "policy",
+                                          "horizon", "rate_hz", "seed",  "smoothing"};
 
 /// Equal to 1e-9 relative (and exactly, for zero).
 void checkNumber(const json& value, double expected, const std::string& key) {
@@ -251,6 +251,11 @@ TEST_CASE("lemniscate example: the options reach the harness", "[example]") {
     options.preset = mpc::sim::Preset::Paper;
     checkScenario("obstacle", "--preset paper", options);
   }
+  SECTION("five times the rate") {
+    mpc::sim::RunOptions options;
+    options.rate_hz = 25.0;
+    checkScenario("obstacle", "--rate 25", options);
+  }
   SECTION("sampled clearance") {
     mpc::sim::RunOptions options;
     options.continuous_clearance = false;
@@ -276,7 +281,8 @@ TEST_CASE("lemniscate example: --help lists the options", "[example]") {
   const Outcome o = runExample("--help", dir.path);
   CHECK(o.exit_code == 0);
   for (const char* option : {"--scenario", "--out", "--preset", "--plant", "--policy", "--kick",
-                             "--steps", "--horizon", "--seed", "--margin", "--no-plots"}) {
+                             "--steps", "--rate", "--clearance", "--horizon", "--seed",
+                             "--margin", "--no-plots"}) {
     CAPTURE(option);
     CHECK(o.out.find(option) != std::string::npos);
   }
@@ -288,7 +294,7 @@ TEST_CASE("lemniscate example: bad options fail with a message", "[example]") {
                                     "--scenario nope", "--margin -1", "--preset nope",
                                     "--kick 3:1,2", "--kick x:1,2,3", "--kick 3:1,2,3,4",
                                     "--kick -1:0,0,0", "--kick 3:nan,0,0", "--steps 0",
-                                    "--clearance sometimes",
+                                    "--clearance sometimes", "--rate 0", "--rate -5",
                                     "extra-argument");
   CAPTURE(args);
   TempDir dir;

@@ -369,8 +369,12 @@ TEST_CASE("obstacles: a moving obstacle is linearised at its centre at that samp
   checkRowsMatch(line, expectedRows(line, obs));
   CHECK(line.now(4)(1) == Approx(0.02 - 0.05).margin(1e-7));
   checkRowReconstruction(line, 0, line.planned(5), obs[0]);
-  // Documented: after the step the planner has moved the centre on by h·w.
-  CHECK((line.planner->obstacle(0).centre - (c + h * velocity)).norm() < 1e-15);
+  // Documented: the planner keeps the set as given, stamped with the time
+  // of the step that first used it, and places it at each step's time.
+  CHECK(line.planner->obstacle(0).centre == c);
+  REQUIRE(line.planner->obstacle(0).time.has_value());
+  CHECK(*line.planner->obstacle(0).time == line.planner->time());
+  CHECK(line.planner->obstacleCentre(0) == c);
 }
 
 TEST_CASE("obstacles: linearisation point at the centre (d = 0) pushes along the fed offset", "[obstacles][planner]") {

@@ -169,10 +169,11 @@ void runOnce(Planner20& planner, int config_index, unsigned seed, const Harshnes
       measured(a) += position_noise * gauss(rng);
       measured(3 + a) += velocity_noise * gauss(rng);
     }
-    // Centres at this step, from our own copy (the planner documents that it
-    // advances them by h·velocity after every step: check that it did).
-    for (std::size_t o = 0; o < obstacles.size(); ++o) {
-      if ((planner.obstacle(static_cast<int>(o)).centre - obstacles[o].centre).norm() > 1e-9) {
+    // Centres at the last step's time, from our own copy (the planner
+    // documents that it places them at absolute time: check that it did).
+    for (std::size_t o = 0; o < obstacles.size() && k > 0; ++o) {
+      const Vector3 copy = obstacles[o].centre - kH * obstacles[o].velocity;
+      if ((planner.obstacleCentre(static_cast<int>(o)) - copy).norm() > 1e-9) {
         counts.fail(counts.centre_mismatch, at + ": planner's obstacle centre differs");
       }
     }

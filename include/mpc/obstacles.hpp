@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 namespace mpc {
 
@@ -15,9 +16,13 @@ namespace mpc {
 /// planner advances `centre` by h·velocity after every step.
 template <typename Scalar>
 struct Obstacle {
-  Position<Scalar> centre = Position<Scalar>::Zero();    ///< at the current step, m
+  Position<Scalar> centre = Position<Scalar>::Zero();    ///< at `time`, m
   Position<Scalar> velocity = Position<Scalar>::Zero();  ///< m/s, world frame
   Scalar radius = Scalar(0.25);                          ///< safety radius r_min, m
+  /// When `centre` held, s, on the clock of Planner::step (whose untimed call
+  /// counts h per call from 0 after construction or reset()); empty: at the
+  /// time of the next step after setObstacles().
+  std::optional<Scalar> time;
 };
 
 /// Which predicted samples get a row (DESIGN.md §2, §6).
@@ -55,7 +60,8 @@ typename Derived::Scalar safeNorm(const Eigen::MatrixBase<Derived>& v) {
 template <typename Scalar>
 bool isValid(const Obstacle<Scalar>& obstacle) {
   return obstacle.centre.allFinite() && obstacle.velocity.allFinite() &&
-         std::isfinite(obstacle.radius) && obstacle.radius > Scalar(0);
+         std::isfinite(obstacle.radius) && obstacle.radius > Scalar(0) &&
+         (!obstacle.time || std::isfinite(*obstacle.time));
 }
 
 /// Outward unit normal of the tangent plane through the point of the sphere

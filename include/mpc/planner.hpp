@@ -41,6 +41,8 @@ enum class PlannerStatus {
                               ///< the cost overflows: braking command
   InvalidReference,           ///< NaN/Inf, wrong size, or so large that the cost
                               ///< overflows: braking command
+  InvalidTime,                ///< the step's time is not finite or not after the last
+                              ///< step's: braking command, the clock and plan kept
   InvalidObstacle,            ///< setObstacles() refused the set (the old set is kept)
   InvalidConfig,              ///< the configuration was refused: see configIssue()
 };
@@ -59,6 +61,7 @@ constexpr const char* toString(PlannerStatus status) {
     case PlannerStatus::BudgetExhausted: return "budget exhausted";
     case PlannerStatus::InvalidState: return "invalid state";
     case PlannerStatus::InvalidReference: return "invalid reference";
+    case PlannerStatus::InvalidTime: return "invalid time";
     case PlannerStatus::InvalidObstacle: return "invalid obstacle";
     case PlannerStatus::InvalidConfig: return "invalid config";
   }
@@ -341,13 +344,27 @@ class Planner {
   PlannerStatus setObstacles(const Container& obstacles);
   void clearObstacles() { num_obstacles_ = 0; }
 
-  /// One MPC step. `reference` is 3×N (column j: desired position at
-  /// (k+j+1)h) or a stacked 3N vector, of any Eigen type. Returns
+  /// One MPC step at `time` (s, monotonic, any rate): `measured` is the state
+  /// then and `reference` is 3×N (column j: desired position at time +
+  /// (j+1)h) or a stacked 3N vector, of any Eigen type. The previous plan is
+  /// read at the elapsed time by the model's own solution between samples
+  /// (APS compares with it, rows are linearised on it, the warm start and the
+  /// fallback shift by the elapsed whole stages); obstacles are placed at
+  /// absolute times. A plan older than its horizon is forgotten. Returns
   /// result().status.
   template <typename DerivedRef>
-  PlannerStatus step(const StateVector& measured, const Eigen::MatrixBase<DerivedRef>& reference);
+  PlannerStatus step(Scalar time, const StateVector& measured,
+                     const Eigen::MatrixBase<DerivedRef>& reference);
+  /// One MPC step h after the last one (at time 0 for the first).
+  template <typename DerivedRef>
+  PlannerStatus step(const StateVector& measured, const Eigen::MatrixBase<DerivedRef>& reference) {
+    return step(has_time_ ? plan_time_ + config_.sampling_time : Scalar(0), measured, reference);
+  }
+  /// The time of the last step (0 before any).
+  Scalar time() const { return plan_time_; }
 
-  /// Forgets the previous plan, applied input and APS prediction.
+  /// Forgets the previous plan, applied input and APS prediction; the clock
+  /// runs on (obstacles stay where their time stamps put them).
   void reset();
 
   const Result& result() const { return result_; }
@@ -355,7 +372,10 @@ class Planner {
   ConfigIssue configIssue() const { return config_issue_; }
   const Config& config() const { return config_; }
   int numObstacles() const { return num_obstacles_; }
+  /// Obstacle i as given, its time stamped by the step that first used it.
   const ObstacleType& obstacle(int i) const { return obstacles_[static_cast<std::size_t>(i)]; }
+  /// Centre of obstacle i at the last step's time.
+  Position<Scalar> obstacleCentre(int i) const { return centreAt(i, 0); }
   /// H of the step QP (eq. 19), 3N×3N, as an expression: `MatrixXd h = hessian();`.
   HessianExpression hessian() const {
     return HessianExpression(num_inputs, num_inputs, HessianEntry{this});
@@ -418,6 +438,8 @@ class Planner {
   void rollOut(const StateVector& x0, const QpVector& inputs);
   QpStatus solve(bool soft, bool warm);
   void setWarmStart(bool same_step);
+  bool advanceClock(Scalar time);
+  StateVector planAt(int stages, Scalar fraction) const;
   void usePreviousPlan();
   void brake(const StateVector& state);
   void finishStep(const StateVector& x0);
@@ -463,6 +485,14 @@ class Planner {
   int remaining_ = 0;                ///< active-set changes left this step
   bool row_overflow_ = false;
   bool rows_dropped_ = false;     ///< this step's hard QP was solved without its rows
+  // The clock: the last step's time (the previous plan starts there) and how
+  // far this step is from it, in whole stages plus a fraction of h.
+  Scalar plan_time_ = Scalar(0);
+  Scalar now_ = Scalar(0);
+  bool has_time_ = false;
+  int elapsed_stages_ = 1;
+  Scalar elapsed_fraction_ = Scalar(0);
+  StateVector plan_start_ = StateVector::Zero();  ///< x̂[0] of the previous plan
   Scalar deviation_ = Scalar(0);  ///< chordDeviation of the largest input (continuous clearance)
 
   Result result_;

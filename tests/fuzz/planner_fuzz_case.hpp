@@ -274,8 +274,8 @@ inline bool knownStatus(mpc::PlannerStatus s) {
   switch (s) {
     case S::Success: case S::RefinementBudgetExhausted: case S::RowCapacityExceeded:
     case S::ObstaclesSoftened: case S::ObstacleRowsDropped: case S::InsideObstacle:
-    case S::PreviousPlanUsed: case S::Braking: case S::BudgetExhausted: case S::InvalidState: case S::InvalidReference:
-    case S::InvalidConfig:
+    case S::PreviousPlanUsed: case S::Braking: case S::BudgetExhausted: case S::InvalidState:
+    case S::InvalidReference: case S::InvalidTime: case S::InvalidConfig:
       return true;
     default: return false;  // NotRun and InvalidObstacle never come from step()
   }
@@ -292,7 +292,8 @@ inline bool fallbackMatches(mpc::PlannerStatus s, mpc::Fallback f) {
     case S::ObstacleRowsDropped: return f == F::DroppedRows;
     case S::PreviousPlanUsed: return f == F::PreviousPlan;
     case S::BudgetExhausted: return f == F::PreviousPlan || f == F::Braking;
-    case S::Braking: case S::InvalidState: case S::InvalidReference: case S::InvalidConfig:
+    case S::Braking: case S::InvalidState: case S::InvalidReference: case S::InvalidTime:
+    case S::InvalidConfig:
       return f == F::Braking;
     default: return false;
   }
@@ -315,7 +316,7 @@ std::string runTyped(Bytes& in) {
   const Vec3<Scalar> base(Scalar(2 * in.unit()), Scalar(2 * in.unit()), Scalar(1 + in.unit()));
   const Vec3<Scalar> goal = base + Vec3<Scalar>(Scalar(5), Scalar(in.unit()), Scalar(in.unit()));
 
-  std::vector<Ob> obstacles;  // the set the planner holds, moved as it moves them
+  std::vector<Ob> obstacles;  // the set the planner holds, placed at each step's time below
   std::vector<Ob> wanted;
   const int count = in.below(6);
   for (int i = 0; i < count; ++i) wanted.push_back(decodeObstacle<Scalar>(in, base, wanted));
@@ -338,6 +339,11 @@ std::string runTyped(Bytes& in) {
 
   State state;
   state << base, Vec3<Scalar>::Zero();
+  // The clock as documented: the first accepted step starts it (and stamps
+  // the obstacles); the untimed step is h after the last.
+  bool clock_started = false;
+  Scalar clock = Scalar(0);
+  Scalar stamp = Scalar(0);
   const int steps = 1 + in.below(12);
   std::ostringstream history;
   history.precision(9);
@@ -397,10 +403,37 @@ std::string runTyped(Bytes& in) {
       right_size = false;
     }
 
-    const mpc::PlannerStatus status = planner.step(state, ref);
+    // Timed steps: later by a fraction or a multiple of h, beyond the
+    // horizon, or refused (the same time, earlier, NaN).
+    const bool timed = (op & 128u) != 0;
+    const Scalar step_h = std::isfinite(double(h)) && h > Scalar(0) ? h : Scalar(0.2);
+    Scalar when = clock_started ? clock + h : Scalar(0);
+    if (timed) {
+      const unsigned time_kind = in.byte();
+      switch (time_kind % 8) {
+        case 0: when = clock; break;
+        case 1: when = clock - step_h; break;
+        case 2: when = L::nan(); break;
+        case 3: when = clock + Scalar(N + 2) * step_h; break;
+        case 4: when = clock + Scalar(0.2) * step_h; break;
+        case 5: when = clock + Scalar(3) * step_h; break;
+        default: when = clock + step_h * Scalar(1.2 + 0.4 * in.unit()); break;
+      }
+    }
+    const bool time_refused = !(when == when) || (clock_started && !(when > clock));
+    const mpc::PlannerStatus status = timed ? planner.step(when, state, ref)
+                                            : planner.step(state, ref);
     const auto& r = planner.result();
+    const bool clock_moved = status != mpc::PlannerStatus::InvalidConfig &&
+                             status != mpc::PlannerStatus::InvalidTime;
+    if (clock_moved) {
+      if (!clock_started) stamp = when;
+      clock_started = true;
+      clock = when;
+    }
     history << " step" << k << "{x=" << vecString(state) << " ref0=" << vecString(ref.col(0))
-            << " refshape=" << ref.rows() << "x" << ref.cols() << " -> " << mpc::toString(r.status)
+            << " refshape=" << ref.rows() << "x" << ref.cols() << " t=" << double(when)
+            << (timed ? " timed" : "") << " -> " << mpc::toString(r.status)
             << "/" << mpc::toString(r.fallback) << " hard=" << mpc::toString(r.hard_qp)
             << " soft=" << mpc::toString(r.soft_qp) << " rows=" << r.num_rows
             << " solves=" << r.qp_solves << " changes=" << r.active_set_changes
@@ -428,14 +461,21 @@ std::string runTyped(Bytes& in) {
     if (accepted && status == mpc::PlannerStatus::InvalidConfig) {
       return fail("accepted config but status InvalidConfig");
     }
-    if (accepted && !state.allFinite() && status != mpc::PlannerStatus::InvalidState) {
+    if (accepted && time_refused != (status == mpc::PlannerStatus::InvalidTime)) {
+      return fail(time_refused ? "time not after the last step's but status is not InvalidTime"
+                               : "InvalidTime for a later time");
+    }
+    if (accepted && clock_moved && planner.time() != when) {
+      return fail("time() " + std::to_string(double(planner.time())) + " is not the step's");
+    }
+    if (accepted && !time_refused && !state.allFinite() && status != mpc::PlannerStatus::InvalidState) {
       return fail("non-finite state but status is not InvalidState");
     }
-    if (accepted && state.allFinite() && !right_size &&
+    if (accepted && !time_refused && state.allFinite() && !right_size &&
         status != mpc::PlannerStatus::InvalidReference) {
       return fail("wrong-size reference but status is not InvalidReference");
     }
-    if (accepted && state.allFinite() && right_size && !ref.allFinite() &&
+    if (accepted && !time_refused && state.allFinite() && right_size && !ref.allFinite() &&
         status != mpc::PlannerStatus::InvalidReference) {
       return fail("non-finite reference but status is not InvalidReference");
     }
@@ -475,7 +515,8 @@ std::string runTyped(Bytes& in) {
       }
       for (std::size_t o = 0; o < obstacles.size(); ++o) {
         for (int i = 1; i <= N; ++i) {
-          const Vec3<Scalar> c = obstacles[o].centre + (Scalar(i) * h) * obstacles[o].velocity;
+          const Vec3<Scalar> c =
+              obstacles[o].centre + ((clock - stamp) + Scalar(i) * h) * obstacles[o].velocity;
           long double sq = 0;
           for (int a = 0; a < 3; ++a) {
             const long double d = static_cast<long double>(r.predicted_states(a, i - 1)) -
@@ -494,10 +535,7 @@ std::string runTyped(Bytes& in) {
         }
       }
     }
-    // The planner moves its obstacles after every step it finishes.
-    if (accepted) {
-      for (Ob& o : obstacles) o.centre += h * o.velocity;
-    }
+
   }
   return "";
 }

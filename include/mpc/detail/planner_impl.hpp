@@ -240,10 +240,68 @@ void Planner<N, Scalar, MaxObstacles, MaxRows>::reset() {
 
 // ---------------------------------------------------------------- step
 
+// The step's time against the last step's: elapsed whole stages and the
+// rest. A multiple of h within the rounding of the two times counts as
+// exact, so calls h apart read the previous plan at its samples. False, and
+// nothing changed, for a time that is not finite or not later.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+bool Planner<N, Scalar, MaxObstacles, MaxRows>::advanceClock(Scalar time) {
+  if (!std::isfinite(time)) return false;
+  if (has_time_) {
+    const Scalar elapsed = time - plan_time_;
+    if (!(elapsed > Scalar(0))) return false;
+    const Scalar h = config_.sampling_time;
+    const Scalar ratio = elapsed / h;
+    if (!(ratio <= Scalar(N))) {  // beyond the previous horizon: nothing left to read
+      has_plan_ = false;
+      smoother_.reset();
+      elapsed_stages_ = N;
+      elapsed_fraction_ = Scalar(0);
+    } else {
+      const Scalar nearest = std::round(ratio);
+      const Scalar rounding = Scalar(4) * std::numeric_limits<Scalar>::epsilon() *
+                              std::max(std::abs(time), h) / h;
+      const bool whole = std::abs(ratio - nearest) <= rounding;
+      const Scalar stages = whole ? nearest : std::floor(ratio);
+      elapsed_stages_ = static_cast<int>(stages);
+      elapsed_fraction_ = whole ? Scalar(0) : std::max(Scalar(0), elapsed - stages * h);
+      if (elapsed_stages_ == N && elapsed_fraction_ > Scalar(0)) {
+        has_plan_ = false;
+        smoother_.reset();
+      }
+    }
+  }
+  now_ = time;
+  has_time_ = true;
+  for (int o = 0; o < num_obstacles_; ++o) {
+    auto& ob = obstacles_[static_cast<std::size_t>(o)];
+    if (!ob.time) ob.time = now_;
+  }
+  return true;
+}
+
+// The previous plan's state `stages`·h + `fraction` after its start: its own
+// samples, the model between them under the planned input, and beyond its
+// last sample that sample moved at constant velocity.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+typename Planner<N, Scalar, MaxObstacles, MaxRows>::StateVector
+Planner<N, Scalar, MaxObstacles, MaxRows>::planAt(int stages, Scalar fraction) const {
+  const Scalar h = config_.sampling_time;
+  if (stages >= N) {
+    StateVector x = plan_states_.col(N - 1);
+    x.template head<3>() += (Scalar(stages - N) * h + fraction) * x.template tail<3>();
+    return x;
+  }
+  const StateVector x = stages == 0 ? plan_start_ : StateVector(plan_states_.col(stages - 1));
+  if (!(fraction > Scalar(0))) return x;
+  return stepModel<Scalar>(x, plan_inputs_.template segment<input_size>(input_size * stages),
+                           fraction);
+}
+
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 template <typename DerivedRef>
 PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::step(
-    const StateVector& measured, const Eigen::MatrixBase<DerivedRef>& reference) {
+    Scalar time, const StateVector& measured, const Eigen::MatrixBase<DerivedRef>& reference) {
   result_.fallback = Fallback::None;
   result_.hard_qp = QpStatus::NotRun;
   result_.soft_qp = QpStatus::NotRun;
@@ -258,6 +316,8 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::step(
   PlannerStatus refused = PlannerStatus::Success;
   if (config_issue_ != ConfigIssue::None) {
     refused = PlannerStatus::InvalidConfig;
+  } else if (!advanceClock(time)) {
+    refused = PlannerStatus::InvalidTime;
   } else if (!measured.allFinite()) {
     refused = PlannerStatus::InvalidState;
   } else if (!loadReference(reference)) {
@@ -276,7 +336,9 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::step(
       inside = inside || distance < ob.radius - surfaceTolerance(o);
       near = near || distance < ob.radius + reach;
     }
-    // APS (eq. 20–21) picks the state to plan from; near a sphere, the truth.
+    // APS (eq. 20–21) picks the state to plan from, comparing with the
+    // previous plan at this time; near a sphere, the truth.
+    if (has_plan_) smoother_.remember(planAt(elapsed_stages_, elapsed_fraction_));
     result_.smoothing = smoother_.select(measured, near && config_.aps_measured_near_obstacles);
     // A finite but huge state or reference can overflow f, or the state
     // the plan's roll-out: refuse it too, blaming whichever is larger.
@@ -300,10 +362,10 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::step(
     result_.smoothing.fed_state = substitute;
     brake(substitute);
     result_.status = refused;
-    if (config_issue_ == ConfigIssue::None) {
+    if (refused != PlannerStatus::InvalidConfig && refused != PlannerStatus::InvalidTime) {
       finishStep(substitute);
     } else {
-      // No model to roll out with: publish the braking command alone.
+      // No model to roll out with, or no time to plan at: the braking command alone.
       result_.command = inputs_.template head<3>();
       for (int i = 0; i < N; ++i) result_.planned_inputs.col(i) = result_.command;
       for (int i = 0; i < N; ++i) result_.predicted_states.col(i) = substitute;
@@ -425,20 +487,17 @@ bool Planner<N, Scalar, MaxObstacles, MaxRows>::fillGradient(const StateVector& 
 }
 
 // The point at which each current sample's row is linearised: the previous
-// plan at the same absolute time (ŷ[i|k] ↔ ŷ[i+1|k−1]); beyond the previous
-// horizon, its last state extrapolated one step at constant velocity; before
-// any plan, the unforced prediction C A^i x̄₀.
+// plan at the same absolute time (ŷ[i|k] ↔ ŷ[i+1|k−1] when called h apart);
+// beyond the previous horizon, its last state extrapolated at constant
+// velocity; before any plan, the unforced prediction C A^i x̄₀.
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 void Planner<N, Scalar, MaxObstacles, MaxRows>::linearisationPoints(const StateVector& x0) {
   const Scalar h = config_.sampling_time;
   for (int i = 1; i <= N; ++i) {
     if (!has_plan_) {
       points_.col(i - 1) = x0.template head<3>() + Scalar(i) * h * x0.template tail<3>();
-    } else if (i < N) {
-      points_.col(i - 1) = plan_states_.col(i).template head<3>();
     } else {
-      points_.col(i - 1) = plan_states_.col(N - 1).template head<3>() +
-                           h * plan_states_.col(N - 1).template tail<3>();
+      points_.col(i - 1) = planAt(elapsed_stages_ + i, elapsed_fraction_).template head<3>();
     }
   }
 }
@@ -447,7 +506,8 @@ template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 Position<Scalar> Planner<N, Scalar, MaxObstacles, MaxRows>::centreAt(int obstacle,
                                                                      int sample) const {
   const auto& ob = obstacles_[static_cast<std::size_t>(obstacle)];
-  return ob.centre + (Scalar(sample) * config_.sampling_time) * ob.velocity;
+  const Scalar since = ob.time ? now_ - *ob.time : Scalar(0);
+  return ob.centre + (since + Scalar(sample) * config_.sampling_time) * ob.velocity;
 }
 
 // For one obstacle (−1: the largest), scaled by its radius of at least 1 m.
@@ -712,8 +772,9 @@ void Planner<N, Scalar, MaxObstacles, MaxRows>::setWarmStart(bool same_step) {
                                    : static_cast<signed char>(QpSide::Lower);
     }
   } else {
+    const int shift = input_size * elapsed_stages_;
     for (int i = 0; i < num_inputs; ++i) {
-      warm_(i) = last(i < num_inputs - input_size ? i + input_size : i);
+      warm_(i) = last(i + shift < num_inputs ? i + shift : num_inputs - input_size + i % input_size);
     }
     warm_(slack) = 0;
     for (int k = 0; k < max_rows; ++k) warm_(qp_vars + k) = 0;
@@ -721,7 +782,7 @@ void Planner<N, Scalar, MaxObstacles, MaxRows>::setWarmStart(bool same_step) {
       const ObstacleRowInfo& row = result_.rows[static_cast<std::size_t>(k)];
       for (int j = 0; j < last_num_rows_; ++j) {
         const ObstacleRowInfo& before = last_rows_[static_cast<std::size_t>(j)];
-        if (before.obstacle == row.obstacle && before.sample == row.sample + 1) {
+        if (before.obstacle == row.obstacle && before.sample == row.sample + elapsed_stages_) {
           warm_(qp_vars + k) = last_row_sides_[static_cast<std::size_t>(j)];
         }
       }
@@ -733,9 +794,11 @@ void Planner<N, Scalar, MaxObstacles, MaxRows>::setWarmStart(bool same_step) {
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 void Planner<N, Scalar, MaxObstacles, MaxRows>::usePreviousPlan() {
   result_.fallback = Fallback::PreviousPlan;
-  inputs_.head(num_inputs - input_size) = plan_inputs_.tail(num_inputs - input_size);
-  inputs_.template segment<input_size>(num_inputs - input_size) =
-      plan_inputs_.template tail<input_size>();
+  for (int j = 0; j < N; ++j) {
+    const int from = std::min(j + elapsed_stages_, N - 1);
+    inputs_.template segment<input_size>(input_size * j) =
+        plan_inputs_.template segment<input_size>(input_size * from);
+  }
 }
 
 // Braking: u = clamp(−v / braking_time) held over the horizon.
@@ -786,13 +849,9 @@ void Planner<N, Scalar, MaxObstacles, MaxRows>::finishStep(const StateVector& x0
   }
   plan_inputs_ = inputs_.head(num_inputs);
   plan_states_ = result_.predicted_states;
+  plan_start_ = x0;
+  plan_time_ = now_;
   has_plan_ = true;
-  smoother_.remember(result_.predicted_states.col(0));
-  // Constant-velocity obstacles move on to the next step's time.
-  for (int o = 0; o < num_obstacles_; ++o) {
-    auto& ob = obstacles_[static_cast<std::size_t>(o)];
-    ob.centre += config_.sampling_time * ob.velocity;
-  }
 }
 
 }  // namespace mpc
