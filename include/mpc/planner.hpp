@@ -493,6 +493,8 @@ class Planner {
   int elapsed_stages_ = 1;
   Scalar elapsed_fraction_ = Scalar(0);
   StateVector plan_start_ = StateVector::Zero();  ///< x̂[0] of the previous plan
+  /// clearance() of predicted_states as rolled from inputs_ this step, if known
+  std::optional<Scalar> plan_clearance_;
   Scalar deviation_ = Scalar(0);  ///< chordDeviation of the largest input (continuous clearance)
 
   Result result_;

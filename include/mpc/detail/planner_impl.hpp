@@ -310,6 +310,7 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::step(
   result_.active_set_changes = 0;
   result_.qp = QpInfo<Scalar>{};
   row_overflow_ = false;
+  plan_clearance_.reset();
   remaining_ = budget_;
 
   // Refused inputs: brake from the best state we have, never plan from NaN.
@@ -400,7 +401,8 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::step(
   for (int refinement = 0; qp == QpStatus::Optimal && num_obstacles_ > 0 && !rows_dropped_;
        ++refinement) {
     rollOut(x0, inputs_);
-    if (clearance(x0) >= -surfaceTolerance(-1)) break;
+    plan_clearance_ = clearance(x0);
+    if (*plan_clearance_ >= -surfaceTolerance(-1)) break;
     if (refinement == config_.max_refinements) {
       if (!soft) status = PlannerStatus::RefinementBudgetExhausted;
       break;
@@ -412,6 +414,7 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::step(
       }
       break;
     }
+    plan_clearance_.reset();
     qp = solveStep(true);
   }
   if (qp == QpStatus::Optimal) {
@@ -424,6 +427,7 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::step(
       status = inside ? PlannerStatus::InsideObstacle : PlannerStatus::ObstaclesSoftened;
     }
   } else {
+    plan_clearance_.reset();
     const bool budget = qp == QpStatus::IterationLimit && remaining_ <= 0;
     if (has_plan_ && plan_reuses_ < config_.max_plan_reuse) {
       usePreviousPlan();
@@ -636,6 +640,14 @@ void Planner<N, Scalar, MaxObstacles, MaxRows>::collectRows(const StateVector& x
   const auto position = [&](int j) -> Position<Scalar> {
     return j == 0 ? Position<Scalar>(x0.template head<3>()) : Position<Scalar>(points_.col(j - 1));
   };
+  // The longest step of the trajectory bounds every chord (plus an
+  // obstacle's drift): far samples are ruled out before R is computed.
+  Scalar longest = Scalar(0);
+  if (config_.continuous_clearance) {
+    for (int i = 1; i <= N; ++i) {
+      longest = std::max(longest, detail::safeNorm(position(i) - position(i - 1)));
+    }
+  }
   std::array<bool, static_cast<std::size_t>(MaxObstacles)> has_row{};
   for (int i = 1; i <= last; ++i) {
     const Position<Scalar> point = points_.col(i - 1);
@@ -644,10 +656,15 @@ void Planner<N, Scalar, MaxObstacles, MaxRows>::collectRows(const StateVector& x
           has_row[static_cast<std::size_t>(o)]) {
         continue;
       }
-      const Scalar radius = rowRadius(o, neighbourChord(o, i, position));
-      if (detail::safeNorm(point - centreAt(o, i)) >= radius + config_.activation_margin) {
-        continue;
+      const auto& ob = obstacles_[static_cast<std::size_t>(o)];
+      const Scalar distance = detail::safeNorm(point - centreAt(o, i));
+      const Scalar reach =
+          longest + detail::safeNorm(Position<Scalar>(config_.sampling_time * ob.velocity));
+      if (!(distance < ob.radius + deviation_ + reach / Scalar(2) + config_.activation_margin)) {
+        continue;  // beyond R + margin for any chord (R ≤ r + deviation + chord/2)
       }
+      const Scalar radius = rowRadius(o, neighbourChord(o, i, position));
+      if (distance >= radius + config_.activation_margin) continue;
       if (addRow(o, i, point, radius, x0)) has_row[static_cast<std::size_t>(o)] = true;
     }
   }
@@ -695,17 +712,41 @@ int Planner<N, Scalar, MaxObstacles, MaxRows>::addRowsForIntrusions(const StateV
 
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 Scalar Planner<N, Scalar, MaxObstacles, MaxRows>::clearance(const StateVector& x0) const {
+  // Per step of the plan, with continuous clearance: half its chord plus its
+  // chord deviation, the most by which the path can come closer than the
+  // nearer sample (the chord's nearest point is within half its length of an
+  // end). Steps whose samples are far enough then need no exact bound.
+  std::array<Scalar, static_cast<std::size_t>(N)> slack{};
+  if (config_.continuous_clearance) {
+    Position<Scalar> from = x0.template head<3>();
+    for (int i = 1; i <= N; ++i) {
+      const Position<Scalar> to = result_.predicted_states.col(i - 1).template head<3>();
+      slack[static_cast<std::size_t>(i - 1)] =
+          detail::safeNorm(to - from) / Scalar(2) +
+          chordDeviation(
+              detail::safeNorm(inputs_.template segment<input_size>(input_size * (i - 1))),
+              config_.sampling_time);
+      from = to;
+    }
+  }
   Scalar least = std::numeric_limits<Scalar>::infinity();
   for (int o = 0; o < num_obstacles_; ++o) {
-    const Scalar radius = obstacles_[static_cast<std::size_t>(o)].radius;
+    const auto& ob = obstacles_[static_cast<std::size_t>(o)];
+    const Scalar drift =
+        detail::safeNorm(Position<Scalar>(config_.sampling_time * ob.velocity)) / Scalar(2);
+    Scalar from_distance = detail::safeNorm(x0.template head<3>() - centreAt(o, 0));
     for (int i = 1; i <= N; ++i) {
-      Scalar d = config_.continuous_clearance
-                     ? segmentClearance(o, i, x0)
-                     : detail::safeNorm(result_.predicted_states.col(i - 1).template head<3>() -
-                                        centreAt(o, i)) -
-                           radius;
+      const Scalar to_distance =
+          detail::safeNorm(result_.predicted_states.col(i - 1).template head<3>() - centreAt(o, i));
+      Scalar d = to_distance - ob.radius;
+      if (config_.continuous_clearance) {
+        d = std::min(from_distance, to_distance) - slack[static_cast<std::size_t>(i - 1)] - drift -
+            ob.radius;
+        if (!(d >= least)) d = segmentClearance(o, i, x0);  // else no lower than least
+      }
       if (d != d) d = -std::numeric_limits<Scalar>::infinity();
       least = std::min(least, d);
+      from_distance = to_distance;
     }
   }
   return least;
@@ -827,18 +868,24 @@ template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 void Planner<N, Scalar, MaxObstacles, MaxRows>::finishStep(const StateVector& x0) {
   // Clamp every input into the bounds: a QP answer is already inside up to
   // its tolerance; a fallback plan is made so here.
+  bool clamped = false;
   for (int i = 0; i < N; ++i) {
-    inputs_.template segment<3>(3 * i) = clampInput(inputs_.template segment<3>(3 * i));
+    const InputVector u = clampInput(inputs_.template segment<3>(3 * i));
+    clamped = clamped || u != inputs_.template segment<3>(3 * i);
+    inputs_.template segment<3>(3 * i) = u;
   }
-  rollOut(x0, inputs_);
+  // The refinement loop rolled out and measured these very inputs already.
+  if (clamped) plan_clearance_.reset();
+  if (!plan_clearance_) rollOut(x0, inputs_);
   // A finite state so large that the roll-out overflows (step() refuses
   // those whose free motion does): publish it held, never an infinite plan.
   if (!detail::allFinite(result_.predicted_states)) {
+    plan_clearance_.reset();
     for (int i = 0; i < N; ++i) result_.predicted_states.col(i) = x0;
   }
   for (int i = 0; i < N; ++i) result_.planned_inputs.col(i) = inputs_.template segment<3>(3 * i);
   result_.command = inputs_.template head<3>();
-  result_.min_clearance = clearance(x0);
+  result_.min_clearance = plan_clearance_ ? *plan_clearance_ : clearance(x0);
   previous_input_ = result_.command;
   last_num_rows_ = result_.num_rows;
   for (int k = 0; k < result_.num_rows; ++k) {
