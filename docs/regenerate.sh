@@ -32,4 +32,26 @@ rm -f docs/figures/*.png
 for f in "${figures[@]}"; do
   cp "$tmp/$f" "docs/figures/$f"
 done
+
+# The paper preset next to the default on the obstacle run: both paths in
+# the horizontal plane (the sphere is at the flight altitude), r_min drawn.
+build/release/examples/lemniscate --preset paper --scenario obstacle --no-plots --out "$tmp/paper" \
+  >/dev/null
+gnuplot <<PLOT
+set terminal pngcairo size 900,700
+set output "docs/figures/obstacle-paper-vs-default.png"
+set title "obstacle run after take-off (k >= 10): the paper preset against the default, top view"
+set size ratio -1
+set xlabel "x [m]"
+set ylabel "y [m]"
+set key outside bottom center horizontal
+set datafile separator ","
+set object 1 circle at 0,0 size 0.25 fc rgb "#cccccc" fs solid 0.5 border lc rgb "black"
+plot [-1.5:1.5][-0.8:0.8] \
+  "$tmp/obstacle.csv" every ::11 using 3:4 with linespoints pt 7 ps 0.4 lw 2 lc rgb "#1f77b4" \
+    title "default", \
+  "$tmp/paper/obstacle.csv" every ::11 using 3:4 with linespoints pt 7 ps 0.4 lw 2 \
+    lc rgb "#d62728" title "paper preset", \
+  "$tmp/obstacle.csv" every ::1 using 21:22 with lines dt 2 lc rgb "black" title "reference"
+PLOT
 ls -l docs/figures

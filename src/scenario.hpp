@@ -11,6 +11,7 @@
 
 #include <Eigen/Core>
 
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -76,6 +77,8 @@ struct RunOptions {
   std::optional<double> rate_hz;
   /// Each call period drawn uniformly within ±jitter of 1/rate (linear plant).
   double jitter = 0.0;
+  /// Applied to the planner's configuration last (tests: one rule at a time).
+  std::function<void(PlannerConfig<double>&)> edit_config;
   unsigned seed = 1;                        ///< measurement noise
   RigidBodyPlantSettings rigid_body;        ///< for PlantKind::RigidBody
   /// Non-empty: append every step's hard QP that the planner solved

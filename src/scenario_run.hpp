@@ -43,6 +43,7 @@ RunResult runWithHorizon(const Scenario& scenario, const RunOptions& options,
   config.smoothing = smoothing;
   if (options.activation_margin) config.activation_margin = *options.activation_margin;
   if (options.continuous_clearance) config.continuous_clearance = *options.continuous_clearance;
+  if (options.edit_config) options.edit_config(config);
   // The planner is large for big N: keep it off the stack.
   auto planner = std::make_unique<Planner<N>>(config);
   if (planner->status() != PlannerStatus::Success) {

@@ -14,7 +14,11 @@
 
 #include <catch2/catch.hpp>
 
+#include <functional>
+#include <iomanip>
 #include <memory>
+#include <sstream>
+#include <string>
 #include <vector>
 
 namespace {
@@ -229,4 +233,60 @@ TEST_CASE("paper preset: rows that make the hard QP infeasible are dropped, not 
   soft->step(x, reference);
   x = mpc::stepModel<double>(x, soft->result().command, 0.2);
   CHECK(soft->step(x, reference) == mpc::PlannerStatus::ObstaclesSoftened);
+}
+
+TEST_CASE("paper preset against the default, one rule at a time (reported)",
+          "[planner][paper][scenario]") {
+  using Config = mpc::PlannerConfig<double>;
+  struct Variant {
+    const char* name;
+    std::function<void(Config&)> edit;
+    mpc::sim::Preset preset = mpc::sim::Preset::Default;
+  };
+  const std::vector<Variant> variants{
+      {"default", [](Config&) {}},
+      {"paper preset", [](Config&) {}, mpc::sim::Preset::Paper},
+      {"no rows at the first step", [](Config& c) { c.rows_at_first_step = false; }},
+      {"no row for the extrapolated sample", [](Config& c) { c.extrapolate_last_sample = false; }},
+      {"first collision, no margin",
+       [](Config& c) {
+         c.row_policy = mpc::ObstacleRowPolicy::FirstCollision;
+         c.activation_margin = 0.0;
+       }},
+      {"no refinement rows", [](Config& c) { c.max_refinements = 0; }},
+      {"APS by eq. 21 alone", [](Config& c) { c.aps_measured_near_obstacles = false; }},
+      {"rows dropped when infeasible",
+       [](Config& c) { c.infeasible_rows = mpc::InfeasibleRows::Drop; }},
+      {"samples-only clearance", [](Config& c) { c.continuous_clearance = false; }},
+  };
+  std::ostringstream table;
+  table << "| rule | run | RMSE after take-off [m] | min distance samples / path [m] | "
+           "sum du^2 | not clean | fallbacks | QP changes max |\n|---|---|---|---|---|---|---|---|\n";
+  for (const auto& variant : variants) {
+    for (const char* name : {"obstacle", "aps-vs-cps", "full"}) {
+      const auto scenario = mpc::sim::makeScenario(name);
+      mpc::sim::RunOptions options;
+      options.edit_config = variant.edit;
+      options.preset = variant.preset;
+      for (const auto& run : mpc::sim::runScenario(*scenario, options)) {
+        REQUIRE(run.error.empty());
+        const auto& m = run.metrics;
+        table << std::fixed << std::setprecision(4) << "| " << variant.name << " | " << run.label
+              << " | " << m.rmse_after_takeoff << " | " << m.min_obstacle_distance[0] << " / "
+              << m.min_obstacle_distance_continuous[0] << " | " << std::setprecision(2)
+              << m.jerk_sum << " | " << m.not_clean << " | " << m.fallbacks << " | "
+              << m.qp_iterations_max << " |\n";
+        if (std::string(variant.name) == "default") {
+          CHECK(m.min_obstacle_distance_continuous[0] >= scenario->obstacles[0].radius - 1e-6);
+          CHECK(m.not_clean == 0);
+        }
+        if (std::string(variant.name) == "paper preset") {
+          // The paper's rules let the path between samples, and here even
+          // the samples, come closer than r_min.
+          CHECK(m.min_obstacle_distance_continuous[0] < scenario->obstacles[0].radius);
+        }
+      }
+    }
+  }
+  WARN(table.str());
 }
