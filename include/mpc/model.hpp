@@ -2,7 +2,7 @@
 // input u = acceleration, exact zero-order-hold discretisation with step h.
 #pragma once
 
-#include <mpc/detail/ieee_guard.hpp>
+#include <mpc/qp/detail/ieee_guard.hpp>
 
 #include <Eigen/Core>
 

@@ -12,8 +12,8 @@
 namespace mpc {
 
 /// A sphere to stay out of. Its centre moves with constant velocity: at
-/// horizon sample i of the current step it is centre + i·h·velocity, and the
-/// planner advances `centre` by h·velocity after every step.
+/// absolute time t it is centre + (t − time)·velocity, so at horizon sample i
+/// of a step at t, centre + (t + i·h − time)·velocity.
 template <typename Scalar>
 struct Obstacle {
   Position<Scalar> centre = Position<Scalar>::Zero();    ///< at `time`, m

@@ -68,3 +68,10 @@ add_test(NAME headers.fast_math_refused
                  -x c++ "${PROJECT_SOURCE_DIR}/include/mpc/mpc.hpp")
 set_tests_properties(headers.fast_math_refused PROPERTIES
                      LABELS headers PASS_REGULAR_EXPRESSION "needs IEEE NaN/Inf semantics")
+
+# The solver alone: only include/mpc/qp/ and Eigen on the include path.
+add_test(NAME headers.qp_standalone
+         COMMAND "${CMAKE_COMMAND}" "-DSOURCE=${PROJECT_SOURCE_DIR}/include/mpc/qp"
+                 "-DWORK=${CMAKE_CURRENT_BINARY_DIR}/qp_standalone" "-DCXX=${CMAKE_CXX_COMPILER}"
+                 "-DEIGEN=${EIGEN3_INCLUDE_DIR}" -P "${CMAKE_CURRENT_SOURCE_DIR}/qp_standalone.cmake")
+set_tests_properties(headers.qp_standalone PROPERTIES LABELS headers)

@@ -528,9 +528,6 @@ Scalar Planner<N, Scalar, MaxObstacles, MaxRows>::surfaceTolerance(int obstacle)
   return detail::surfaceTolerancePerMetre<Scalar>() * radius;
 }
 
-// Appends the row nᵀ(ŷ[i|k] − Oᵢ) ≥ r with ŷ[i|k] = C A^i x̄₀ + Φᵢ Û (eq. 14):
-// a = nᵀΦᵢ, entry φ_{i−1−j}·n at input j < i, and lA = r + nᵀ(Oᵢ − C A^i x̄₀);
-// its direction H⁻¹aᵀ from the stored H⁻¹Φᵀ.
 // The radius a row of this obstacle enforces for a sample whose steps have
 // chords up to `chord` long: r, or with continuous clearance the inflated R.
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
@@ -592,6 +589,9 @@ Scalar Planner<N, Scalar, MaxObstacles, MaxRows>::segmentClearance(int obstacle,
   return clearance == clearance ? clearance : -std::numeric_limits<Scalar>::infinity();
 }
 
+// Appends the row nᵀ(ŷ[i|k] − Oᵢ) ≥ R with ŷ[i|k] = C A^i x̄₀ + Φᵢ Û (eq. 14;
+// R = r, or rowRadius): a = nᵀΦᵢ, entry φ_{i−1−j}·n at input j < i, and
+// lA = R + nᵀ(Oᵢ − C A^i x̄₀); its direction H⁻¹aᵀ from the stored H⁻¹Φᵀ.
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 bool Planner<N, Scalar, MaxObstacles, MaxRows>::addRow(int obstacle, int sample,
                                                        const Position<Scalar>& point,

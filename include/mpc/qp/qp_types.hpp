@@ -4,7 +4,7 @@
 // the exact acceptance tests behind each status.
 #pragma once
 
-#include <mpc/detail/ieee_guard.hpp>
+#include <mpc/qp/detail/ieee_guard.hpp>
 
 #include <limits>
 
