@@ -139,3 +139,23 @@ TEST_CASE("timed step: a time that is not later is refused and changes nothing",
   CHECK(planner->result().smoothing.fed_measured);
   CHECK(planner->result().smoothing.error == 0.0);
 }
+
+TEST_CASE("timed step: a moving sphere that has reached the vehicle counts as inside",
+          "[planner][rate]") {
+  // Given at time 0 two metres away, moving at 1 m/s: at time 2 s it is
+  // centred on the (hovering) vehicle, which the step must see as inside.
+  auto planner = std::make_unique<mpc::Planner<kN>>();
+  mpc::Obstacle<double> sphere;
+  sphere.centre = Vector3(-2.0, 0.0, 1.0);
+  sphere.velocity = Vector3(1.0, 0.0, 0.0);
+  sphere.radius = 0.3;
+  sphere.time = 0.0;
+  REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<double>>{sphere}) ==
+          mpc::PlannerStatus::Success);
+  Vector6 x;
+  x << 0, 0, 1, 0, 0, 0;
+  const Eigen::Matrix<double, 3, kN> reference = Vector3(0, 0, 1).replicate(1, kN);
+  CHECK(planner->step(0.0, x, reference) == mpc::PlannerStatus::Success);
+  CHECK(planner->step(2.0, x, reference) == mpc::PlannerStatus::InsideObstacle);
+  CHECK((planner->obstacleCentre(0) - x.head<3>()).norm() < 1e-12);
+}

@@ -265,10 +265,6 @@ bool Planner<N, Scalar, MaxObstacles, MaxRows>::advanceClock(Scalar time) {
       const Scalar stages = whole ? nearest : std::floor(ratio);
       elapsed_stages_ = static_cast<int>(stages);
       elapsed_fraction_ = whole ? Scalar(0) : std::max(Scalar(0), elapsed - stages * h);
-      if (elapsed_stages_ == N && elapsed_fraction_ > Scalar(0)) {
-        has_plan_ = false;
-        smoother_.reset();
-      }
     }
   }
   now_ = time;
@@ -333,7 +329,7 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::step(
                          detail::safeNorm(measured.template tail<3>()) * config_.sampling_time;
     for (int o = 0; o < num_obstacles_; ++o) {
       const auto& ob = obstacles_[static_cast<std::size_t>(o)];
-      const Scalar distance = detail::safeNorm(measured.template head<3>() - ob.centre);
+      const Scalar distance = detail::safeNorm(measured.template head<3>() - centreAt(o, 0));
       inside = inside || distance < ob.radius - surfaceTolerance(o);
       near = near || distance < ob.radius + reach;
     }
@@ -648,6 +644,12 @@ void Planner<N, Scalar, MaxObstacles, MaxRows>::collectRows(const StateVector& x
       longest = std::max(longest, detail::safeNorm(position(i) - position(i - 1)));
     }
   }
+  std::array<Scalar, static_cast<std::size_t>(MaxObstacles)> reach{};
+  for (int o = 0; o < num_obstacles_; ++o) {
+    const auto& ob = obstacles_[static_cast<std::size_t>(o)];
+    reach[static_cast<std::size_t>(o)] =
+        longest + detail::safeNorm(Position<Scalar>(config_.sampling_time * ob.velocity));
+  }
   std::array<bool, static_cast<std::size_t>(MaxObstacles)> has_row{};
   for (int i = 1; i <= last; ++i) {
     const Position<Scalar> point = points_.col(i - 1);
@@ -658,9 +660,8 @@ void Planner<N, Scalar, MaxObstacles, MaxRows>::collectRows(const StateVector& x
       }
       const auto& ob = obstacles_[static_cast<std::size_t>(o)];
       const Scalar distance = detail::safeNorm(point - centreAt(o, i));
-      const Scalar reach =
-          longest + detail::safeNorm(Position<Scalar>(config_.sampling_time * ob.velocity));
-      if (!(distance < ob.radius + deviation_ + reach / Scalar(2) + config_.activation_margin)) {
+      if (!(distance < ob.radius + deviation_ + reach[static_cast<std::size_t>(o)] / Scalar(2) +
+                           config_.activation_margin)) {
         continue;  // beyond R + margin for any chord (R ≤ r + deviation + chord/2)
       }
       const Scalar radius = rowRadius(o, neighbourChord(o, i, position));
