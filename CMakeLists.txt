@@ -1,8 +1,16 @@
 cmake_minimum_required(VERSION 3.25)
 
+# The version is written once, in include/mpc/version.hpp.
+file(STRINGS "${CMAKE_CURRENT_SOURCE_DIR}/include/mpc/version.hpp" mpc_version_lines
+     REGEX "^#define MPC_VERSION_(MAJOR|MINOR|PATCH) [0-9]+$")
+foreach(part MAJOR MINOR PATCH)
+  string(REGEX REPLACE ".*#define MPC_VERSION_${part} ([0-9]+).*" "\\1" mpc_version_${part}
+                       "${mpc_version_lines}")
+endforeach()
+
 project(
   mpc
-  VERSION 0.1.0
+  VERSION ${mpc_version_MAJOR}.${mpc_version_MINOR}.${mpc_version_PATCH}
   DESCRIPTION "Header-only model predictive control for quadcopters, with a bundled dense active-set QP solver"
   LANGUAGES CXX)
 

@@ -1,7 +1,9 @@
 // Latency of the acceleration -> attitude/thrust maps (paper eq. 22-23) and of their calibration:
 // the exact rigid-body map, the affine map (plain and with a piecewise thrust curve), and the
 // least-squares fits over a growing number of logged samples.
+#include <mpc/attitude_calibration.hpp>
 #include <mpc/attitude_thrust_map.hpp>
+#include <mpc/ned_frd_setpoint.hpp>
 
 #include <benchmark/benchmark.h>
 
@@ -82,7 +84,7 @@ BENCHMARK_F(MapFixture, ToNedFrd)(benchmark::State& state) {
   map_.exact(accelerations_[0], cmd, yaws_[0]);
   mpc::NedFrdSetpoint<double> out;
   for (auto _ : state) {
-    const auto status = map_.toNedFrd(cmd, out);
+    const auto status = mpc::toNedFrd(map_, cmd, out);
     benchmark::DoNotOptimize(status);
     benchmark::DoNotOptimize(out);
   }

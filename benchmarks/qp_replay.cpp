@@ -90,8 +90,8 @@ bool replay(const std::string& path, const Options& opt) {
     if (factored_h.size() != p.H.size() || factored_h != p.H) {
       // H changes rarely in an MPC sequence; factoring it is setup, not timed.
       factored_h = p.H;
-      const mpc::QpStatus s = solver.setHessian(p.H);
-      if (s != mpc::QpStatus::Optimal) {
+      const mpc::QpSetupStatus s = solver.setHessian(p.H);
+      if (!mpc::succeeded(s)) {
         std::fprintf(stderr, "qp_replay: %s problem %d: setHessian: %s\n", path.c_str(), p.index,
                      mpc::toString(s));
         all_ok = false;

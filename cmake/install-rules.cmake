@@ -25,10 +25,10 @@ write_basic_package_version_file(
   COMPATIBILITY SameMinorVersion
   ARCH_INDEPENDENT)
 
-configure_file(
+configure_package_config_file(
   "${PROJECT_SOURCE_DIR}/cmake/mpcConfig.cmake.in"
   "${PROJECT_BINARY_DIR}/mpcConfig.cmake"
-  @ONLY)
+  INSTALL_DESTINATION "${MPC_INSTALL_CMAKEDIR}")
 
 install(
   FILES "${PROJECT_BINARY_DIR}/mpcConfig.cmake"

@@ -19,7 +19,7 @@ int main() {
   mpc::PlannerConfig<double> config;    // the paper's weights and bounds
   config.sampling_time = h;
   mpc::Planner<20> planner(config);     // horizon N = 20: 4 s ahead
-  if (planner.status() != mpc::PlannerStatus::Success) {
+  if (planner.setupStatus() != mpc::PlannerSetupStatus::Success) {
     std::printf("bad config: %s\n", mpc::toString(planner.configIssue()));
     return 1;
   }
@@ -28,7 +28,7 @@ int main() {
   obstacle.centre = {0.0, 0.0, 0.75};
   obstacle.radius = 0.25;
   const mpc::Obstacle<double> obstacles[] = {obstacle};
-  if (planner.setObstacles(obstacles) != mpc::PlannerStatus::Success) return 1;
+  if (planner.setObstacles(obstacles) != mpc::PlannerSetupStatus::Success) return 1;
 
   const mpc::Lemniscate<double> lemniscate;    // c = 1 m, 20 s per loop, z = 0.75 m
   const mpc::AttitudeThrustMap<double> map;    // 1 kg vehicle, hover at 50 % thrust
@@ -39,7 +39,7 @@ int main() {
   for (int k = 0; k < 100; ++k) {
     mpc::sampleHorizon(lemniscate, k * h, h, reference);
     const mpc::PlannerStatus status = planner.step(x, reference);
-    if (!mpc::isClean(status)) {  // still a safe, bounded command: report and go on
+    if (!mpc::succeeded(status)) {  // still a safe, bounded command: report and go on
       std::printf("step %d: %s (fallback: %s)\n", k, mpc::toString(status),
                   mpc::toString(planner.result().fallback));
     }

@@ -46,11 +46,11 @@ RunResult runWithHorizon(const Scenario& scenario, const RunOptions& options,
   if (options.edit_config) options.edit_config(config);
   // The planner is large for big N: keep it off the stack.
   auto planner = std::make_unique<Planner<N>>(config);
-  if (planner->status() != PlannerStatus::Success) {
+  if (planner->setupStatus() != PlannerSetupStatus::Success) {
     run.error = std::string("planner config: ") + toString(planner->configIssue());
     return run;
   }
-  if (planner->setObstacles(scenario.obstacles) != PlannerStatus::Success) {
+  if (planner->setObstacles(scenario.obstacles) != PlannerSetupStatus::Success) {
     run.error = "obstacles refused";
     return run;
   }

@@ -56,6 +56,8 @@ endfunction()
 
 if(MPC_TEST_SOURCES)
   mpc_add_test_executable(mpc_tests mpc::sim "" ${MPC_TEST_SOURCES})
+  # test_status.cpp checks <mpc/version.hpp> against the project's version.
+  target_compile_definitions(mpc_tests PRIVATE MPC_PROJECT_VERSION="${PROJECT_VERSION}")
   # test_example_cli.cpp reads the lemniscate example's JSON (the example's
   # path comes from examples/CMakeLists.txt).
   find_package(nlohmann_json 3 CONFIG QUIET)

@@ -51,12 +51,12 @@ Footprint measure() {
   g_allocated = 0;
   PlannerType* planner = new (storage) PlannerType();
   f.construction_heap = g_allocated;
-  REQUIRE(planner->status() == mpc::PlannerStatus::Success);
+  REQUIRE(planner->setupStatus() == mpc::PlannerSetupStatus::Success);
   mpc::Obstacle<Scalar> sphere;
   sphere.centre << Scalar(0), Scalar(0), Scalar(0.75);
   sphere.radius = Scalar(0.25);
   const std::array<mpc::Obstacle<Scalar>, 1> obstacles{sphere};
-  REQUIRE(planner->setObstacles(obstacles) == mpc::PlannerStatus::Success);
+  REQUIRE(planner->setObstacles(obstacles) == mpc::PlannerSetupStatus::Success);
   typename PlannerType::StateVector x;
   x << Scalar(0), Scalar(0), Scalar(0.2), Scalar(0), Scalar(0), Scalar(0);
   Eigen::Matrix<Scalar, 3, N> reference;
@@ -99,13 +99,13 @@ TEST_CASE("memory: full weight matrices allocate at setWeightMatrices, never in 
   Eigen::MatrixXd q = Eigen::MatrixXd::Identity(n, n), r = 0.04 * q, s = 0.005 * q;
   for (int i = 0; i + 1 < n; ++i) q(i, i + 1) = q(i + 1, i) = 0.2;  // couples the axes
   g_allocated = 0;
-  REQUIRE(planner->setWeightMatrices(q, r, s) == mpc::PlannerStatus::Success);
+  REQUIRE(planner->setWeightMatrices(q, r, s) == mpc::PlannerSetupStatus::Success);
   CHECK(g_allocated > 0);
   mpc::State<double> x = mpc::State<double>::Zero();
   const Eigen::Matrix<double, 3, 10> reference = Eigen::Matrix<double, 3, 10>::Constant(0.5);
   g_allocations = 0;
   for (int k = 0; k < 5; ++k) {
-    REQUIRE(mpc::isClean(planner->step(x, reference)));
+    REQUIRE(mpc::succeeded(planner->step(x, reference)));
     x = mpc::stepModel<double>(x, planner->result().command, 0.2);
   }
   CHECK(g_allocations == 0);

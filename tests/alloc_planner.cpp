@@ -58,12 +58,12 @@ Coverage runPlanner() {
 
   mpc::PlannerConfig<Scalar> config;
   auto planner = std::make_unique<PlannerType>(config);
-  REQUIRE(planner->status() == mpc::PlannerStatus::Success);
+  REQUIRE(planner->setupStatus() == mpc::PlannerSetupStatus::Success);
   mpc::Obstacle<Scalar> paper;
   paper.centre = Vec3(0, 0, Scalar(0.75));
   paper.radius = Scalar(0.25);
   std::vector<mpc::Obstacle<Scalar>> obstacles{paper};
-  REQUIRE(planner->setObstacles(obstacles) == mpc::PlannerStatus::Success);
+  REQUIRE(planner->setObstacles(obstacles) == mpc::PlannerSetupStatus::Success);
 
   Coverage c;
   const auto tally = [&](mpc::PlannerStatus s) {
@@ -112,7 +112,7 @@ Coverage runPlanner() {
   between.centre = Vec3(Scalar(0.6), Scalar(0.02), Scalar(1));
   between.radius = Scalar(0.2);
   obstacles.assign(1, between);
-  REQUIRE(planner->setObstacles(obstacles) == mpc::PlannerStatus::Success);
+  REQUIRE(planner->setObstacles(obstacles) == mpc::PlannerSetupStatus::Success);
   x << 0, 0, 1, 0, 0, 0;
   for (int j = 0; j < N; ++j) ref.col(j) = Vec3(Scalar(1.5), 0, 1);
   for (int k = 0; k < 10; ++k) {
@@ -126,7 +126,7 @@ Coverage runPlanner() {
   wall.centre = Vec3(Scalar(0.65), 0, 1);
   wall.radius = Scalar(0.25);
   obstacles.assign(1, wall);
-  REQUIRE(planner->setObstacles(obstacles) == mpc::PlannerStatus::Success);
+  REQUIRE(planner->setObstacles(obstacles) == mpc::PlannerSetupStatus::Success);
   x << 0, 0, 1, 3, 0, 0;
   for (int j = 0; j < N; ++j) ref.col(j) = Vec3(Scalar(3) * h * Scalar(j + 1), 0, 1);
   for (int k = 0; k < 3; ++k) {
@@ -137,7 +137,7 @@ Coverage runPlanner() {
   // Inside a sphere.
   planner->reset();
   obstacles.assign(1, paper);
-  REQUIRE(planner->setObstacles(obstacles) == mpc::PlannerStatus::Success);
+  REQUIRE(planner->setObstacles(obstacles) == mpc::PlannerSetupStatus::Success);
   x << Scalar(0.05), 0, Scalar(0.75), 0, 0, 0;
   mpc::sampleHorizon(lemniscate, Scalar(0), h, ref);
   tally(stepWithoutMalloc(*planner, x, ref));

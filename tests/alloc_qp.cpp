@@ -27,6 +27,7 @@
 
 namespace {
 
+using mpc::QpSetupStatus;
 using mpc::QpStatus;
 using mpc::sim::QpProblem;
 
@@ -124,12 +125,12 @@ TEST_CASE("QP alloc: fixed-size 60x4 solver (the paper's N = 20)", "[qp][alloc]"
   Solver solver;
 
   // setHessian of the fixed-size type allocates nothing either.
-  QpStatus setup = QpStatus::NotRun;
+  QpSetupStatus setup = QpSetupStatus::InvalidInput;
   {
     NoMalloc guard;
     setup = solver.setHessian(obstacle.front().H);
   }
-  REQUIRE(setup == QpStatus::Optimal);
+  REQUIRE(setup == QpSetupStatus::Success);
   for (const QpProblem& p : obstacle) REQUIRE(p.H == obstacle.front().H);
 
   const bool warm = GENERATE(false, true);
@@ -176,7 +177,7 @@ TEST_CASE("QP alloc: dynamic solver allocates only in its constructor", "[qp][al
   const std::vector<QpProblem> obstacle = readProblems("lemniscate-obstacle.qpseq");
   const QpProblem infeasible = makeInfeasible(obstacle[40]);
   mpc::QpSolver<double> solver(60, 4);
-  REQUIRE(solver.setHessian(obstacle.front().H) == QpStatus::Optimal);
+  REQUIRE(solver.setHessian(obstacle.front().H) == QpSetupStatus::Success);
 
   const bool warm = GENERATE(false, true);
   CAPTURE(warm);
@@ -212,8 +213,8 @@ TEST_CASE("QP alloc: 150x4 solver beyond Eigen's fixed-size limit", "[qp][alloc]
 
   Solver solver;
   mpc::QpSolver<double> reference(150, 4);
-  REQUIRE(solver.setHessian(qp.H) == QpStatus::Optimal);
-  REQUIRE(reference.setHessian(qp.H) == QpStatus::Optimal);
+  REQUIRE(solver.setHessian(qp.H) == QpSetupStatus::Success);
+  REQUIRE(reference.setHessian(qp.H) == QpSetupStatus::Success);
   Solver::ActiveSet guess = solver.activeSet();
 
   QpStatus cold = QpStatus::NotRun;

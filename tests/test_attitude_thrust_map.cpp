@@ -1,7 +1,9 @@
 // Tests of <mpc/attitude_thrust_map.hpp>: the exact rigid-body map, the paper's affine map
 // (eq. 22-23), its calibration, and the NED/FRD conversion. Case list after PX4's
 // ControlMathTest: hover, tiny tilt, random; thrust down, zero thrust, NaN.
+#include <mpc/attitude_calibration.hpp>
 #include <mpc/attitude_thrust_map.hpp>
+#include <mpc/ned_frd_setpoint.hpp>
 
 #include <catch2/catch.hpp>
 
@@ -101,7 +103,7 @@ TEST_CASE("settings validation", "[attitude_map]") {
   SECTION("defaults are valid") {
     CHECK(mpc::validate(mpc::AttitudeThrustMapSettings<double>{}) == AttitudeMapStatus::Success);
     CHECK(mpc::validate(mpc::AttitudeThrustMapSettings<float>{}) == AttitudeMapStatus::Success);
-    CHECK(mpc::AttitudeThrustMap<double>{}.status() == AttitudeMapStatus::Success);
+    CHECK(mpc::AttitudeThrustMap<double>{}.setupStatus() == AttitudeMapStatus::Success);
   }
   SECTION("bad settings are rejected and every call falls back to finite output") {
     auto s = testSettings();
@@ -120,7 +122,7 @@ TEST_CASE("settings validation", "[attitude_map]") {
     }
     CHECK(mpc::validate(s) == AttitudeMapStatus::InvalidSettings);
     const mpc::AttitudeThrustMap<double> map(s);
-    REQUIRE(map.status() == AttitudeMapStatus::InvalidSettings);
+    REQUIRE(map.setupStatus() == AttitudeMapStatus::InvalidSettings);
     mpc::AttitudeCommand<double> out;
     // expected: level attitude and a finite hover guess, because nothing better is known.
     CHECK(map.exact(Eigen::Vector3d(1, 2, 3), out) == AttitudeMapStatus::InvalidSettings);
@@ -135,7 +137,7 @@ TEST_CASE("settings validation", "[attitude_map]") {
     CHECK(map.acceleration(out, a) == AttitudeMapStatus::InvalidSettings);
     CHECK(a.allFinite());
     mpc::NedFrdSetpoint<double> ned;
-    CHECK(map.toNedFrd(out, ned) == AttitudeMapStatus::InvalidSettings);
+    CHECK(mpc::toNedFrd(map, out, ned) == AttitudeMapStatus::InvalidSettings);
     CHECK(ned.attitude.coeffs().allFinite());
     CHECK(std::isfinite(ned.thrust_body_z));
   }
@@ -799,7 +801,7 @@ TEST_CASE("NED/FRD conversion", "[attitude_map][ned]") {
 
   SECTION("hover") {
     REQUIRE(map.exact(Eigen::Vector3d::Zero(), cmd) == AttitudeMapStatus::Success);
-    REQUIRE(map.toNedFrd(cmd, ned, mpc::WorldFrame::NorthWestUp) == AttitudeMapStatus::Success);
+    REQUIRE(mpc::toNedFrd(map, cmd, ned, mpc::WorldFrame::NorthWestUp) == AttitudeMapStatus::Success);
     // expected: identity quaternion, because a level NWU vehicle facing north is level in NED.
     CHECK(ned.attitude.angularDistance(Eigen::Quaterniond::Identity()) < 1e-12);
     CHECK(ned.attitude.w() > 0.0);
@@ -807,7 +809,7 @@ TEST_CASE("NED/FRD conversion", "[attitude_map][ned]") {
     CHECK(ned.thrust_body_z == Approx(-s.mass * kG));
     CHECK(ned.thrust_normalised == Approx(s.hover_thrust_normalised));
     CHECK(ned.thrust_body_normalised.isApprox(Eigen::Vector3d(0, 0, -s.hover_thrust_normalised)));
-    REQUIRE(map.toNedFrd(cmd, ned) == AttitudeMapStatus::Success);  // EastNorthUp default
+    REQUIRE(mpc::toNedFrd(map, cmd, ned) == AttitudeMapStatus::Success);  // EastNorthUp default
     // expected: only a +90 deg NED yaw, because ENU yaw 0 faces east.
     const Eigen::Quaterniond east(Eigen::AngleAxisd(kPi / 2, Eigen::Vector3d::UnitZ()));
     CHECK(ned.attitude.angularDistance(east) < 1e-12);
@@ -817,7 +819,7 @@ TEST_CASE("NED/FRD conversion", "[attitude_map][ned]") {
   }
   SECTION("pure pitch (forward acceleration)") {
     REQUIRE(map.exact(Eigen::Vector3d(3.0, 0, 0), cmd) == AttitudeMapStatus::Success);
-    REQUIRE(map.toNedFrd(cmd, ned, mpc::WorldFrame::NorthWestUp) == AttitudeMapStatus::Success);
+    REQUIRE(mpc::toNedFrd(map, cmd, ned, mpc::WorldFrame::NorthWestUp) == AttitudeMapStatus::Success);
     // expected: NED pitch = -theta (nose down), because accelerating forward tips the nose down
     // and FRD pitch is positive nose up.
     CHECK(ned.pitch == Approx(-std::atan(3.0 / kG)));
@@ -839,7 +841,7 @@ TEST_CASE("NED/FRD conversion", "[attitude_map][ned]") {
       const Eigen::Matrix3d r_wb = rotZ(cmd.yaw) * rotY(cmd.pitch) * rotX(cmd.roll);
       for (const auto world : {mpc::WorldFrame::EastNorthUp, mpc::WorldFrame::NorthWestUp}) {
         const Eigen::Matrix3d m = world == mpc::WorldFrame::EastNorthUp ? enu_to_ned : nwu_to_ned;
-        REQUIRE(map.toNedFrd(cmd, ned, world) == AttitudeMapStatus::Success);
+        REQUIRE(mpc::toNedFrd(map, cmd, ned, world) == AttitudeMapStatus::Success);
         const Eigen::Matrix3d expected = m * r_wb * frd_to_flu;
         CHECK((ned.attitude.toRotationMatrix() - expected).norm() < 1e-12);
         // the NED Euler angles describe the same rotation
@@ -854,7 +856,7 @@ TEST_CASE("NED/FRD conversion", "[attitude_map][ned]") {
   SECTION("NaN command") {
     cmd.roll = std::numeric_limits<double>::quiet_NaN();
     cmd.yaw = 0.3;
-    REQUIRE(map.toNedFrd(cmd, ned, mpc::WorldFrame::NorthWestUp) == AttitudeMapStatus::InvalidInput);
+    REQUIRE(mpc::toNedFrd(map, cmd, ned, mpc::WorldFrame::NorthWestUp) == AttitudeMapStatus::InvalidInput);
     // expected: level at the given yaw with hover thrust, the map's usual fallback.
     CHECK(ned.attitude.coeffs().allFinite());
     CHECK(ned.roll == 0.0);
@@ -882,7 +884,7 @@ TEST_CASE("per-call functions do not allocate", "[attitude_map][alloc]") {
   const auto s1 = map.exact(Eigen::Vector3d(1, 2, 3), cmd, 0.3);
   const auto s2 = map.affine(Eigen::Vector3d(1, 2, 3), coefficients, cmd, 0.3);
   const auto s3 = map.acceleration(cmd, a);
-  const auto s4 = map.toNedFrd(cmd, ned);
+  const auto s4 = mpc::toNedFrd(map, cmd, ned);
   Eigen::internal::set_is_malloc_allowed(true);
   CHECK(mpc::succeeded(s1));
   CHECK(mpc::succeeded(s2));

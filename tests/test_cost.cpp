@@ -212,7 +212,7 @@ TEST_CASE("cost: the planner minimises J with the Δu term against its last comm
   config.input_weight = Vector3(0.04, 0.05, 0.03);
   config.input_change_weight = Vector3(0.5, 0.3, 0.8);  // large S: the Δu term matters
   mpc::Planner<N> planner(config);
-  REQUIRE(planner.status() == mpc::PlannerStatus::Success);
+  REQUIRE(planner.setupStatus() == mpc::PlannerSetupStatus::Success);
   std::mt19937 rng(4242);
 
   const auto gradient_norm = [&](const Vector6& x0, const VectorX& ref, const Vector3& up) {

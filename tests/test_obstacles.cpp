@@ -162,7 +162,7 @@ struct StraightLine {
   }
   Position planned(int i) const { return first_plan.col(i - 1).head<3>(); }  // ŷ[i|0]
   mpc::PlannerStatus secondStep(const std::vector<mpc::Obstacle<double>>& obstacles) {
-    REQUIRE(planner->setObstacles(obstacles) == mpc::PlannerStatus::Success);
+    REQUIRE(planner->setObstacles(obstacles) == mpc::PlannerSetupStatus::Success);
     const Vector6 fed = first_plan.col(0);
     return planner->step(fed, reference(1));
   }
@@ -307,7 +307,7 @@ TEST_CASE("obstacles: first step linearises at the unforced prediction C A^i x�
   // Unforced: sample i at x₀ + i h v = (0.2 i, 0, 1). A sphere at sample 5's.
   const Position centre(1.0, 0.02, 1.0);
   REQUIRE(line.planner->setObstacles(std::vector<mpc::Obstacle<double>>{sphere(centre, 0.05)}) ==
-          mpc::PlannerStatus::Success);
+          mpc::PlannerSetupStatus::Success);
   CHECK(line.planner->step(line.x0, line.reference(0)) == mpc::PlannerStatus::Success);
   const auto& res = line.planner->result();
   REQUIRE(res.num_rows >= 1);

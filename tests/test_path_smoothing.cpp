@@ -233,7 +233,7 @@ TEST_CASE("path smoothing: near a sphere the planner feeds the measurement", "[a
   sphere.radius = 0.25;
   sphere.centre = Vector3(0.01 + sphere.radius + config.activation_margin + gap, 0, 0);
   REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<double>>{sphere}) ==
-          mpc::PlannerStatus::Success);
+          mpc::PlannerSetupStatus::Success);
   planner->step(measured, origin);
   const auto& s = planner->result().smoothing;
   CHECK_FALSE(s.reset);

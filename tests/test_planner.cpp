@@ -80,7 +80,7 @@ Vector3 brakingCommand(const Vector6& state, const Config& c) {
 
 TEST_CASE("planner: default config is the paper's and valid", "[planner]") {
   auto planner = std::make_unique<Planner20>();
-  CHECK(planner->status() == mpc::PlannerStatus::Success);
+  CHECK(planner->setupStatus() == mpc::PlannerSetupStatus::Success);
   CHECK(planner->configIssue() == mpc::ConfigIssue::None);
   CHECK(planner->result().status == mpc::PlannerStatus::NotRun);
   const Config& c = planner->config();
@@ -131,7 +131,7 @@ TEST_CASE("planner: NaN/Inf or wrong size in the reference", "[planner][bad-inpu
   auto planner = std::make_unique<Planner20>();
   const Config config = planner->config();
   REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<double>>{paperObstacle()}) ==
-          mpc::PlannerStatus::Success);
+          mpc::PlannerSetupStatus::Success);
   const Vector6 x = start();
 
   SECTION("NaN or Inf in one entry") {
@@ -175,7 +175,7 @@ TEST_CASE("planner: NaN/Inf or wrong size in the reference", "[planner][bad-inpu
     auto c = std::make_unique<Planner20>();
     for (auto* p : {a.get(), b.get(), c.get()}) {
       REQUIRE(p->setObstacles(std::vector<mpc::Obstacle<double>>{paperObstacle()}) ==
-              mpc::PlannerStatus::Success);
+              mpc::PlannerSetupStatus::Success);
     }
     Vector6 state = x;
     for (int k = 0; k < 30; ++k) {
@@ -198,12 +198,12 @@ TEST_CASE("planner: NaN/Inf or wrong size in the reference", "[planner][bad-inpu
 TEST_CASE("planner: setObstacles refuses bad sets and keeps the old one", "[planner][bad-input]") {
   auto planner = std::make_unique<Planner20>();
   const std::vector<mpc::Obstacle<double>> good{paperObstacle()};
-  REQUIRE(planner->setObstacles(good) == mpc::PlannerStatus::Success);
+  REQUIRE(planner->setObstacles(good) == mpc::PlannerSetupStatus::Success);
   REQUIRE(planner->numObstacles() == 1);
 
   const auto refuse = [&](std::vector<mpc::Obstacle<double>> set, const char* what) {
     INFO(what);
-    CHECK(planner->setObstacles(set) == mpc::PlannerStatus::InvalidObstacle);
+    CHECK(planner->setObstacles(set) == mpc::PlannerSetupStatus::InvalidObstacle);
     CHECK(planner->numObstacles() == 1);
     CHECK(planner->obstacle(0).centre == good[0].centre);
     CHECK(planner->obstacle(0).radius == good[0].radius);
@@ -223,19 +223,21 @@ TEST_CASE("planner: setObstacles refuses bad sets and keeps the old one", "[plan
   refuse(std::vector<mpc::Obstacle<double>>(Planner20::max_obstacles + 1, paperObstacle()),
          "more than MaxObstacles");
 
-  // The refused sets changed nothing: the planner still avoids the old obstacle.
-  CHECK(planner->step(start(), lemniscateReference(0)) != mpc::PlannerStatus::InvalidObstacle);
+  // The refused sets changed nothing: the planner still holds the old obstacle.
+  REQUIRE(planner->numObstacles() == 1);
+  CHECK(planner->obstacle(0).radius == paperObstacle().radius);
+  CHECK(planner->step(start(), lemniscateReference(0)) == mpc::PlannerStatus::Success);
 
   // Accepted: exactly MaxObstacles, a std::array, and the empty set.
   CHECK(planner->setObstacles(std::vector<mpc::Obstacle<double>>(Planner20::max_obstacles,
                                                                  paperObstacle())) ==
-        mpc::PlannerStatus::Success);
+        mpc::PlannerSetupStatus::Success);
   CHECK(planner->numObstacles() == Planner20::max_obstacles);
   std::array<mpc::Obstacle<double>, 2> two{paperObstacle(), paperObstacle()};
   two[1].centre = Vector3(1, 1, 1);
-  CHECK(planner->setObstacles(two) == mpc::PlannerStatus::Success);
+  CHECK(planner->setObstacles(two) == mpc::PlannerSetupStatus::Success);
   CHECK(planner->numObstacles() == 2);
-  CHECK(planner->setObstacles(std::vector<mpc::Obstacle<double>>{}) == mpc::PlannerStatus::Success);
+  CHECK(planner->setObstacles(std::vector<mpc::Obstacle<double>>{}) == mpc::PlannerSetupStatus::Success);
   CHECK(planner->numObstacles() == 0);
 }
 
@@ -243,7 +245,7 @@ TEST_CASE("planner: the vehicle inside an obstacle", "[planner][bad-input]") {
   auto planner = std::make_unique<Planner20>();
   const Config config = planner->config();
   REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<double>>{paperObstacle()}) ==
-          mpc::PlannerStatus::Success);
+          mpc::PlannerSetupStatus::Success);
   const Vector6 x = GENERATE(
       Vector6((Vector6() << 0, 0, 0.75, 0, 0, 0).finished()),        // at the centre, at rest
       Vector6((Vector6() << 0.1, -0.1, 0.7, 0.5, 0.5, 0).finished()),  // inside, moving
@@ -308,11 +310,11 @@ TEST_CASE("planner: invalid configurations", "[planner][config]") {
     Config config;
     bad.change(config);
     auto planner = std::make_unique<Planner20>(config);
-    CHECK(planner->status() == mpc::PlannerStatus::InvalidConfig);
+    CHECK(planner->setupStatus() == mpc::PlannerSetupStatus::InvalidConfig);
     CHECK(planner->configIssue() == bad.issue);
     CHECK(std::string(mpc::toString(planner->configIssue())).size() > 5);
     REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<double>>{paperObstacle()}) ==
-            mpc::PlannerStatus::Success);
+            mpc::PlannerSetupStatus::Success);
     for (int k = 0; k < 2; ++k) {
       CHECK(planner->step(start(), lemniscateReference(k)) == mpc::PlannerStatus::InvalidConfig);
       CHECK(planner->result().status == mpc::PlannerStatus::InvalidConfig);
@@ -360,12 +362,12 @@ TEST_CASE("planner: setWeightMatrices with the diagonal weights gives the same p
     r(i, i) = c.input_weight(i % 3);
     s(i, i) = c.input_change_weight(i % 3);
   }
-  REQUIRE(full->setWeightMatrices(q, r, s) == mpc::PlannerStatus::Success);
+  REQUIRE(full->setWeightMatrices(q, r, s) == mpc::PlannerSetupStatus::Success);
   CHECK((MatrixX(full->hessian()) - MatrixX(diagonal->hessian())).cwiseAbs().maxCoeff() <
         1e-12);
   for (auto* p : {diagonal.get(), full.get()}) {
     REQUIRE(p->setObstacles(std::vector<mpc::Obstacle<double>>{paperObstacle()}) ==
-            mpc::PlannerStatus::Success);
+            mpc::PlannerSetupStatus::Success);
   }
   Vector6 x = start();
   double worst = 0.0;
@@ -386,7 +388,7 @@ TEST_CASE("planner: setWeightMatrices with the diagonal weights gives the same p
 
   SECTION("a different full R changes the plan (the matrices are used)") {
     auto heavier = std::make_unique<Planner20>();
-    REQUIRE(heavier->setWeightMatrices(q, 10.0 * r, s) == mpc::PlannerStatus::Success);
+    REQUIRE(heavier->setWeightMatrices(q, 10.0 * r, s) == mpc::PlannerSetupStatus::Success);
     auto plain = std::make_unique<Planner20>();
     plain->step(start(), lemniscateReference(0));
     heavier->step(start(), lemniscateReference(0));
@@ -424,8 +426,8 @@ TEST_CASE("planner: setWeightMatrices refuses bad matrices and keeps the old wei
   for (const auto& bad : cases) {
     INFO(bad.what);
     auto planner = std::make_unique<Planner20>();
-    CHECK(planner->setWeightMatrices(bad.q, bad.r, bad.s) == mpc::PlannerStatus::InvalidConfig);
-    CHECK(planner->status() == mpc::PlannerStatus::Success);  // old weights kept
+    CHECK(planner->setWeightMatrices(bad.q, bad.r, bad.s) == mpc::PlannerSetupStatus::InvalidConfig);
+    CHECK(planner->setupStatus() == mpc::PlannerSetupStatus::Success);  // old weights kept
     CHECK(planner->step(start(), lemniscateReference(0)) == mpc::PlannerStatus::Success);
     CHECK((planner->result().command - reference_planner->result().command).norm() < 1e-12);
   }
@@ -442,7 +444,7 @@ TEST_CASE("planner: a collision seen one sample ahead at speed falls back to sof
   wall.centre = Vector3(0.65, 0, 1);
   wall.radius = 0.25;
   REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<double>>{wall}) ==
-          mpc::PlannerStatus::Success);
+          mpc::PlannerSetupStatus::Success);
   const auto ref = plantest::straightReference<kN>(Vector3(0, 0, 1), Vector3(3, 0, 0), 0.2);
   const auto status = planner->step(x, ref);
   const auto& res = planner->result();
@@ -483,7 +485,7 @@ TEST_CASE("planner: previous-plan and braking fallbacks when the soft QP fails",
   Config config;
   config.slack_penalty = 1e300;
   auto planner = std::make_unique<Planner20>(config);
-  REQUIRE(planner->status() == mpc::PlannerStatus::Success);
+  REQUIRE(planner->setupStatus() == mpc::PlannerSetupStatus::Success);
   mpc::Obstacle<double> huge;
   huge.centre = Vector3(0, 0, 0.75);
   huge.radius = 1e3;
@@ -492,7 +494,7 @@ TEST_CASE("planner: previous-plan and braking fallbacks when the soft QP fails",
 
   SECTION("no previous plan: braking") {
     REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<double>>{huge}) ==
-            mpc::PlannerStatus::Success);
+            mpc::PlannerSetupStatus::Success);
     const auto status = planner->step(x, ref);
     INFO("qp " << mpc::toString(planner->result().qp.status));
     CHECK((status == mpc::PlannerStatus::Braking || status == mpc::PlannerStatus::BudgetExhausted));
@@ -505,7 +507,7 @@ TEST_CASE("planner: previous-plan and braking fallbacks when the soft QP fails",
     REQUIRE(planner->step(x, ref) == mpc::PlannerStatus::Success);  // no obstacles yet
     const Eigen::Matrix<double, 3, kN> previous = planner->result().planned_inputs;
     REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<double>>{huge}) ==
-            mpc::PlannerStatus::Success);
+            mpc::PlannerSetupStatus::Success);
     const Vector6 next = planner->result().predicted_states.col(0);
     const auto status = planner->step(next, lemniscateReference(1));
     INFO("qp " << mpc::toString(planner->result().qp.status));
@@ -556,7 +558,7 @@ TEST_CASE("planner: an absurd but valid obstacle radius leaves no NaN in the res
   huge.radius = GENERATE(1e200, 1e300);
   INFO("radius " << huge.radius);
   REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<double>>{huge}) ==
-          mpc::PlannerStatus::Success);
+          mpc::PlannerSetupStatus::Success);
   for (int k = 1; k <= 2; ++k) {
     const auto status = planner->step(x, lemniscateReference(k));
     const auto& res = planner->result();
@@ -573,7 +575,7 @@ TEST_CASE("planner: an absurd but valid obstacle radius leaves no NaN in the res
 TEST_CASE("planner: the horizon extremes N = 1 and N = 100", "[planner]") {
   SECTION("N = 1") {
     mpc::Planner<1> planner;
-    REQUIRE(planner.status() == mpc::PlannerStatus::Success);
+    REQUIRE(planner.setupStatus() == mpc::PlannerSetupStatus::Success);
     Vector6 x = start();
     for (int k = 0; k < 50; ++k) {
       Eigen::Matrix<double, 3, 1> ref;
@@ -585,9 +587,9 @@ TEST_CASE("planner: the horizon extremes N = 1 and N = 100", "[planner]") {
   }
   SECTION("N = 100 (heap)") {
     auto planner = std::make_unique<mpc::Planner<100>>();
-    REQUIRE(planner->status() == mpc::PlannerStatus::Success);
+    REQUIRE(planner->setupStatus() == mpc::PlannerSetupStatus::Success);
     REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<double>>{paperObstacle()}) ==
-            mpc::PlannerStatus::Success);
+            mpc::PlannerSetupStatus::Success);
     Vector6 x = (Vector6() << 0, 0, 0.2, 0, 0, 0).finished();
     double min_distance = kInf;
     for (int k = 0; k < 60; ++k) {

@@ -55,7 +55,7 @@ TEST_CASE("planner flight: a hard QP that fails without rows is not reported sof
   mpc::PlannerConfig<double> config;
   config.qp.max_iterations = 1;  // every solve that needs two changes stops
   auto planner = std::make_unique<mpc::Planner<20>>(config);
-  REQUIRE(planner->status() == mpc::PlannerStatus::Success);
+  REQUIRE(planner->setupStatus() == mpc::PlannerSetupStatus::Success);
   const mpc::State<double> x = mpc::State<double>::Zero();
   const mpc::PlannerStatus s = planner->step(x, farReference());
   const auto& r = planner->result();
@@ -91,7 +91,7 @@ TEST_CASE("planner flight: the step budget bounds the work and the plan is reuse
   // The default budget is never what ends a paper-scenario step.
   auto paper = std::make_unique<mpc::Planner<20>>();
   REQUIRE(paper->setObstacles(std::vector<mpc::Obstacle<double>>{paperSphere()}) ==
-          mpc::PlannerStatus::Success);
+          mpc::PlannerSetupStatus::Success);
   x << 0, 0, 0.2, 0, 0, 0;
   const mpc::Lemniscate<double> path;
   Eigen::Matrix<double, 3, 20> ref;
@@ -140,12 +140,12 @@ TEMPLATE_TEST_CASE("planner flight: a vehicle inside a huge sphere is inside, no
   sphere.radius = std::ldexp(Scalar(1), e + 1);
   auto planner = std::make_unique<mpc::Planner<10, Scalar>>();
   REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<Scalar>>{sphere}) ==
-          mpc::PlannerStatus::Success);
+          mpc::PlannerSetupStatus::Success);
   const mpc::State<Scalar> x = mpc::State<Scalar>::Zero();
   const Eigen::Matrix<Scalar, 3, 10> ref = Eigen::Matrix<Scalar, 3, 10>::Zero();
   const mpc::PlannerStatus s = planner->step(x, ref);
   CAPTURE(mpc::toString(s));
-  CHECK_FALSE(mpc::isClean(s));
+  CHECK_FALSE(mpc::succeeded(s));
   CHECK(std::isfinite(planner->result().min_clearance));
   CHECK(planner->result().min_clearance < Scalar(0));
   checkCommand(*planner);
@@ -162,7 +162,7 @@ TEST_CASE("planner flight: when rows run out, the earliest samples keep theirs",
   near.radius = 0.25;
   auto planner = std::make_unique<mpc::Planner<20, double, 16, 4>>();
   REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<double>>{far, near}) ==
-          mpc::PlannerStatus::Success);
+          mpc::PlannerSetupStatus::Success);
   mpc::State<double> x = mpc::State<double>::Zero();
   x(3) = 1.0;
   Eigen::Matrix<double, 3, 20> ref;
@@ -174,7 +174,7 @@ TEST_CASE("planner flight: when rows run out, the earliest samples keep theirs",
   for (int k = 0; k < 4; ++k) kept.insert({r.rows[static_cast<std::size_t>(k)].sample,
                                            r.rows[static_cast<std::size_t>(k)].obstacle});
   CHECK(kept == std::set<std::pair<int, int>>{{3, 1}, {4, 1}, {5, 1}, {8, 0}});
-  CHECK_FALSE(mpc::isClean(s));
+  CHECK_FALSE(mpc::succeeded(s));
   checkCommand(*planner);
 }
 
@@ -250,7 +250,7 @@ TEST_CASE("planner flight: every step QP of the paper's scenarios passes an inde
       mpc::PlannerConfig<double> config;
       config.row_policy = policy;
       auto planner = std::make_unique<mpc::Planner<20>>(config);
-      REQUIRE(planner->setObstacles(scenario->obstacles) == mpc::PlannerStatus::Success);
+      REQUIRE(planner->setObstacles(scenario->obstacles) == mpc::PlannerSetupStatus::Success);
       mpc::State<double> x = scenario->start;
       const mpc::Lemniscate<double> path;
       Eigen::Matrix<double, 3, 20> ref;

@@ -38,7 +38,7 @@ Trace run(const mpc::sim::Scenario& scenario, mpc::SmoothingMode mode) {
     cast.radius = static_cast<Scalar>(o.radius);
     obstacles.push_back(cast);
   }
-  REQUIRE(planner->setObstacles(obstacles) == mpc::PlannerStatus::Success);
+  REQUIRE(planner->setObstacles(obstacles) == mpc::PlannerSetupStatus::Success);
   mpc::State<Scalar> x = scenario.start.cast<Scalar>();
   const Scalar h = config.sampling_time;
   const mpc::Lemniscate<Scalar> path;

@@ -144,7 +144,7 @@ void runOnce(Planner20& planner, int config_index, unsigned seed, const Harshnes
     }
     if (!o.velocity.isZero()) ++counts.moving_obstacles;
   }
-  REQUIRE(planner.setObstacles(obstacles) == mpc::PlannerStatus::Success);
+  REQUIRE(planner.setObstacles(obstacles) == mpc::PlannerSetupStatus::Success);
   for (const auto& o : obstacles) {
     if ((x.head<3>() - o.centre).norm() < o.radius) {
       ++counts.starts_inside;
@@ -227,12 +227,12 @@ void runOnce(Planner20& planner, int config_index, unsigned seed, const Harshnes
                              : 0.0;
         const double bound = (a + t * (b - a)).norm() - u.norm() * kH * kH / 8.0;
         least = std::min(least, (config.continuous_clearance ? bound : d) - o.radius);
-        if (mpc::isClean(status) && d < o.radius - 1e-6) {
+        if (mpc::succeeded(status) && d < o.radius - 1e-6) {
           std::ostringstream msg;
           msg << at << ": clean plan sample " << i << " at distance " << d << " < r " << o.radius;
           counts.fail(counts.clean_intrusions, msg.str());
         }
-        if (mpc::isClean(status) && config.continuous_clearance) {
+        if (mpc::succeeded(status) && config.continuous_clearance) {
           for (int j = 1; j < 20; ++j) {
             const double tau = kH * j / 20.0;
             const Vector3 p = before.head<3>() + tau * before.tail<3>() + 0.5 * tau * tau * u;
@@ -250,7 +250,7 @@ void runOnce(Planner20& planner, int config_index, unsigned seed, const Harshnes
     if (std::abs(least - res.min_clearance) > 1e-9) {
       counts.fail(counts.clearance_mismatch, at + ": result().min_clearance differs");
     }
-    if (mpc::isClean(status)) ++counts.clean_steps;
+    if (mpc::succeeded(status)) ++counts.clean_steps;
     // Every third QP answer, judged independently (long-double NNLS on the
     // active set at the published plan).
     if (res.fallback == mpc::Fallback::None && k % 3 == 0) {
@@ -270,7 +270,7 @@ void runOnce(Planner20& planner, int config_index, unsigned seed, const Harshnes
       kick = plantest::randomVector(rng, 3, 3.0);
       last_kick = k;
     }
-    const bool exact = mpc::isClean(status) && kick.isZero(0.0) && res.smoothing.fed_state == x;
+    const bool exact = mpc::succeeded(status) && kick.isZero(0.0) && res.smoothing.fed_state == x;
     x = plantest::integrate<double>(x, res.command + kick, kH);
     for (auto& o : obstacles) o.centre += kH * o.velocity;
     if (exact) ++counts.exact_clean_steps;
@@ -302,7 +302,7 @@ Counts runBatch(int runs, unsigned first_seed, const Harshness& harsh) {
   std::array<std::unique_ptr<Planner20>, 3> planners{std::make_unique<Planner20>(aps_every),
                                                      std::make_unique<Planner20>(cps_every),
                                                      std::make_unique<Planner20>(aps_first)};
-  for (const auto& p : planners) REQUIRE(p->status() == mpc::PlannerStatus::Success);
+  for (const auto& p : planners) REQUIRE(p->setupStatus() == mpc::PlannerSetupStatus::Success);
   Counts counts;
   for (int run = 0; run < runs; ++run) {
     const unsigned seed = first_seed + static_cast<unsigned>(run);

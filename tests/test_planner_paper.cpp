@@ -102,8 +102,8 @@ TEST_CASE("paper preset: rows, fed state and plan follow eq. 12-15 and 20-21 ste
   REQUIRE(scenario);
   const auto config = mpc::PlannerConfig<double>::paper();
   auto planner = std::make_unique<mpc::Planner<kN>>(config);
-  REQUIRE(planner->status() == mpc::PlannerStatus::Success);
-  REQUIRE(planner->setObstacles(scenario->obstacles) == mpc::PlannerStatus::Success);
+  REQUIRE(planner->setupStatus() == mpc::PlannerSetupStatus::Success);
+  REQUIRE(planner->setObstacles(scenario->obstacles) == mpc::PlannerSetupStatus::Success);
   const auto& obstacles = scenario->obstacles;
   const double h = config.sampling_time;
   const mpc::Lemniscate<double> path;
@@ -209,7 +209,7 @@ TEST_CASE("paper preset: rows that make the hard QP infeasible are dropped, not 
   sphere.centre = Vector3(2.5, 0.0, 0.0);
   sphere.radius = 0.5;
   REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<double>>{sphere}) ==
-          mpc::PlannerStatus::Success);
+          mpc::PlannerSetupStatus::Success);
   // 3 m/s straight at the sphere, |u| ≤ 1: 4.5 m to stop, 2 m available.
   Vector6 x = Vector6::Zero();
   x(3) = 3.0;
@@ -239,7 +239,7 @@ TEST_CASE("paper preset: rows that make the hard QP infeasible are dropped, not 
   // The default preset softens the same rows instead.
   auto soft = std::make_unique<mpc::Planner<kN>>();
   REQUIRE(soft->setObstacles(std::vector<mpc::Obstacle<double>>{sphere}) ==
-          mpc::PlannerStatus::Success);
+          mpc::PlannerSetupStatus::Success);
   x = Vector6::Zero();
   x(3) = 3.0;
   soft->step(x, reference);

@@ -49,7 +49,7 @@ TEST_CASE("timed step: calls exactly h apart are the untimed step, bit for bit",
   if (moving) sphere.velocity = Vector3(0.05, -0.03, 0.0);
   for (auto* p : {untimed.get(), timed.get()}) {
     REQUIRE(p->setObstacles(std::vector<mpc::Obstacle<double>>{sphere}) ==
-            mpc::PlannerStatus::Success);
+            mpc::PlannerSetupStatus::Success);
   }
   const mpc::Lemniscate<double> path;
   Eigen::Matrix<double, 3, kN> reference;
@@ -151,7 +151,7 @@ TEST_CASE("timed step: a moving sphere that has reached the vehicle counts as in
   sphere.radius = 0.3;
   sphere.time = 0.0;
   REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<double>>{sphere}) ==
-          mpc::PlannerStatus::Success);
+          mpc::PlannerSetupStatus::Success);
   Vector6 x;
   x << 0, 0, 1, 0, 0, 0;
   const Eigen::Matrix<double, 3, kN> reference = Vector3(0, 0, 1).replicate(1, kN);

@@ -316,7 +316,7 @@ std::vector<Vector3> trackingLoop(double& rmse_after_takeoff) {
   constexpr int N = 20;
   const double h = 0.2;
   auto planner = std::make_unique<mpc::Planner<N, Scalar>>();
-  REQUIRE(planner->status() == mpc::PlannerStatus::Success);
+  REQUIRE(planner->setupStatus() == mpc::PlannerSetupStatus::Success);
   const mpc::Lemniscate<double> lemniscate;
   Vector6 x = (Vector6() << 0, 0, 0.2, 0, 0, 0).finished();
   Eigen::Matrix<double, 3, N> ref;

@@ -17,6 +17,7 @@
 
 namespace {
 
+using mpc::QpSetupStatus;
 using mpc::QpStatus;
 using Vec = Eigen::VectorXd;
 using Mat = Eigen::MatrixXd;
@@ -58,7 +59,7 @@ TEST_CASE("QP bad input: the unspoilt problem solves", "[qp][bad-input]") {
   // The baseline of every case below: with nothing spoilt, Optimal.
   const GoodProblem p;
   mpc::QpSolver<double> solver(3, 2);
-  REQUIRE(solver.setHessian(p.H) == QpStatus::Optimal);
+  REQUIRE(solver.setHessian(p.H) == QpSetupStatus::Success);
   REQUIRE(solveGood(solver, p) == QpStatus::Optimal);
   qptest::QpData<double> qp{p.H, p.f, p.lb, p.ub, p.A, p.lA, p.uA};
   qptest::checkKkt(
@@ -88,7 +89,7 @@ TEST_CASE("QP bad input: NaN or Inf in H", "[qp][bad-input]") {
   if (entry == "off-diagonal pair") H(1, 2) = H(2, 1) = bad;
   if (entry == "one off-diagonal") H(2, 0) = bad;
   mpc::QpSolver<double> solver(3, 2);
-  CHECK(solver.setHessian(H) == QpStatus::InvalidInput);
+  CHECK(solver.setHessian(H) == QpSetupStatus::InvalidInput);
   checkRefused(solver, solveGood(solver, p), QpStatus::InvalidInput);
 }
 
@@ -97,12 +98,12 @@ TEST_CASE("QP bad input: H not symmetric", "[qp][bad-input]") {
   Mat H = p.H;
   H(0, 1) += 0.5;  // positive definite still, but H ≠ Hᵀ
   mpc::QpSolver<double> solver(3, 2);
-  CHECK(solver.setHessian(H) == QpStatus::InvalidInput);
+  CHECK(solver.setHessian(H) == QpSetupStatus::InvalidInput);
   checkRefused(solver, solveGood(solver, p), QpStatus::InvalidInput);
   // Rounding-level asymmetry is accepted.
   H = p.H;
   H(0, 1) += 1e-15;
-  CHECK(solver.setHessian(H) == QpStatus::Optimal);
+  CHECK(solver.setHessian(H) == QpSetupStatus::Success);
 }
 
 TEST_CASE("QP bad input: H not positive definite", "[qp][bad-input]") {
@@ -128,13 +129,13 @@ TEST_CASE("QP bad input: H not positive definite", "[qp][bad-input]") {
     H = v * v.transpose();
   }
   mpc::QpSolver<double> solver(3, 2);
-  CHECK(solver.setHessian(H) == QpStatus::NotPositiveDefinite);
+  CHECK(solver.setHessian(H) == QpSetupStatus::NotPositiveDefinite);
   checkRefused(solver, solveGood(solver, p), QpStatus::InvalidInput);
 
   // A refused H also withdraws a previously accepted one: never a stale answer.
-  REQUIRE(solver.setHessian(p.H) == QpStatus::Optimal);
+  REQUIRE(solver.setHessian(p.H) == QpSetupStatus::Success);
   REQUIRE(solveGood(solver, p) == QpStatus::Optimal);
-  CHECK(solver.setHessian(H) == QpStatus::NotPositiveDefinite);
+  CHECK(solver.setHessian(H) == QpSetupStatus::NotPositiveDefinite);
   checkRefused(solver, solveGood(solver, p), QpStatus::InvalidInput);
 }
 
@@ -143,14 +144,14 @@ TEST_CASE("QP bad input: conditioning limit follows the settings", "[qp][bad-inp
   // (1e12), NotPositiveDefinite when the limit is lowered to 1e6.
   const Mat H = Vec((Vec(2) << 1, 1e-8).finished()).asDiagonal();
   mpc::QpSolver<double> solver(2, 0);
-  CHECK(solver.setHessian(H) == QpStatus::Optimal);
+  CHECK(solver.setHessian(H) == QpSetupStatus::Success);
   solver.settings.max_condition = 1e6;
-  CHECK(solver.setHessian(H) == QpStatus::NotPositiveDefinite);
+  CHECK(solver.setHessian(H) == QpSetupStatus::NotPositiveDefinite);
 
   // float: the default limit is 1e6, so diag(1, 1e-7) is refused.
   mpc::QpSolver<float> single(2, 0);
   const Eigen::MatrixXf Hf = Eigen::Vector2f(1.0f, 1e-7f).asDiagonal();
-  CHECK(single.setHessian(Hf) == QpStatus::NotPositiveDefinite);
+  CHECK(single.setHessian(Hf) == QpSetupStatus::NotPositiveDefinite);
   const Eigen::VectorXf zero = Eigen::VectorXf::Zero(2);
   CHECK(single.solve(zero, zero, zero) == QpStatus::InvalidInput);
   CHECK(single.solution().allFinite());
@@ -167,7 +168,7 @@ TEST_CASE("QP bad input: NaN or Inf in f, A", "[qp][bad-input]") {
     p.A(1, 2) = bad;
   }
   mpc::QpSolver<double> solver(3, 2);
-  REQUIRE(solver.setHessian(p.H) == QpStatus::Optimal);
+  REQUIRE(solver.setHessian(p.H) == QpSetupStatus::Success);
   checkRefused(solver, solveGood(solver, p), QpStatus::InvalidInput);
   // The solver is not poisoned: the good problem solves next.
   REQUIRE(solveGood(solver, GoodProblem{}) == QpStatus::Optimal);
@@ -178,7 +179,7 @@ TEST_CASE("QP bad input: limits", "[qp][bad-input]") {
   // +inf as a lower or −inf as an upper side, and crossed limits are not.
   GoodProblem p;
   mpc::QpSolver<double> solver(3, 2);
-  REQUIRE(solver.setHessian(p.H) == QpStatus::Optimal);
+  REQUIRE(solver.setHessian(p.H) == QpSetupStatus::Success);
 
   SECTION("legal infinities") {
     p.lb(0) = -kInf;
@@ -222,17 +223,17 @@ TEST_CASE("QP bad input: limits", "[qp][bad-input]") {
 TEST_CASE("QP bad input: wrong sizes", "[qp][bad-input]") {
   const GoodProblem p;
   mpc::QpSolver<double> solver(3, 2);
-  REQUIRE(solver.setHessian(p.H) == QpStatus::Optimal);
+  REQUIRE(solver.setHessian(p.H) == QpSetupStatus::Success);
   const Vec v2 = Vec::Zero(2);
   const Vec v4 = Vec::Zero(4);
   const Vec r1 = Vec::Zero(1);
   const Vec r3 = Vec::Zero(3);
 
   SECTION("H of the wrong size") {
-    CHECK(solver.setHessian(Mat::Identity(2, 2)) == QpStatus::InvalidInput);
+    CHECK(solver.setHessian(Mat::Identity(2, 2)) == QpSetupStatus::InvalidInput);
     checkRefused(solver, solveGood(solver, p), QpStatus::InvalidInput);
-    CHECK(solver.setHessian(Mat::Identity(3, 4)) == QpStatus::InvalidInput);
-    CHECK(solver.setHessian(Mat::Identity(4, 4)) == QpStatus::InvalidInput);
+    CHECK(solver.setHessian(Mat::Identity(3, 4)) == QpSetupStatus::InvalidInput);
+    CHECK(solver.setHessian(Mat::Identity(4, 4)) == QpSetupStatus::InvalidInput);
   }
   SECTION("vectors of the wrong size") {
     const std::string which = GENERATE(as<std::string>{}, "f short", "f long", "lb short",
@@ -258,7 +259,7 @@ TEST_CASE("QP bad input: wrong sizes", "[qp][bad-input]") {
     checkRefused(solver, solver.solve(p.f, p.lb, p.ub, A3, lo, hi), QpStatus::InvalidInput);
     // A fixed-size solver with run-time sized arguments checks the same.
     mpc::QpSolver<double, 3, 2> fixed;
-    REQUIRE(fixed.setHessian(p.H) == QpStatus::Optimal);
+    REQUIRE(fixed.setHessian(p.H) == QpSetupStatus::Success);
     checkRefused(fixed, fixed.solve(p.f, p.lb, p.ub, A3, lo, hi), QpStatus::InvalidInput);
     checkRefused(fixed, fixed.solve(v4, p.lb, p.ub, p.A, p.lA, p.uA), QpStatus::InvalidInput);
     // Fewer rows than the capacity are fine.
@@ -278,7 +279,7 @@ TEST_CASE("QP bad input: caller-supplied row directions", "[qp][bad-input][direc
   // entry is InvalidInput like any other bad input.
   GoodProblem p;
   mpc::QpSolver<double> solver(3, 2);
-  REQUIRE(solver.setHessian(p.H) == QpStatus::Optimal);
+  REQUIRE(solver.setHessian(p.H) == QpSetupStatus::Success);
   Mat directions = p.H.llt().solve(p.A.transpose());
   REQUIRE(solver.solveWithDirections(p.f, p.lb, p.ub, p.A, p.lA, p.uA, directions) == QpStatus::Optimal);
   const Mat wrong_rows = Mat::Zero(2, 2);
@@ -304,7 +305,7 @@ TEST_CASE("QP bad input: float solver refuses the same inputs", "[qp][bad-input]
   Eigen::VectorXf lb = p.lb.cast<float>();
   Eigen::VectorXf ub = p.ub.cast<float>();
   mpc::QpSolver<float, 3, 1> solver;
-  REQUIRE(solver.setHessian(H) == QpStatus::Optimal);
+  REQUIRE(solver.setHessian(H) == QpSetupStatus::Success);
   REQUIRE(solver.solve(f, lb, ub) == QpStatus::Optimal);
   f(0) = nan;
   checkRefused(solver, solver.solve(f, lb, ub), QpStatus::InvalidInput);
@@ -316,6 +317,6 @@ TEST_CASE("QP bad input: float solver refuses the same inputs", "[qp][bad-input]
   checkRefused(solver, solver.solve(f, lb, ub), QpStatus::InvalidInput);
   Eigen::MatrixXf bad_h = H;
   bad_h(1, 1) = -1.0f;
-  CHECK(solver.setHessian(bad_h) == QpStatus::NotPositiveDefinite);
+  CHECK(solver.setHessian(bad_h) == QpSetupStatus::NotPositiveDefinite);
   checkRefused(solver, solver.solve(f, lb, p.ub.cast<float>()), QpStatus::InvalidInput);
 }

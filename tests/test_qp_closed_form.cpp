@@ -14,6 +14,7 @@
 namespace {
 
 using mpc::QpSide;
+using mpc::QpSetupStatus;
 using mpc::QpStatus;
 using qptest::kInf;
 using qptest::QpData;
@@ -29,7 +30,7 @@ struct Run {
 
 template <typename Solver>
 Run runOn(Solver& solver, const QpData<double>& qp) {
-  REQUIRE(solver.setHessian(qp.H) == QpStatus::Optimal);
+  REQUIRE(solver.setHessian(qp.H) == QpSetupStatus::Success);
   Run run;
   run.status = qptest::solveWith(solver, qp);
   run.out = qptest::readOutput(solver, run.status, qp.m());
@@ -125,7 +126,7 @@ TEST_CASE("QP closed form: unconstrained", "[qp][closed-form]") {
 
   SECTION("no bounds, no rows, bounds-only overload") {
     mpc::QpSolver<double> solver(2, 0);
-    REQUIRE(solver.setHessian(H) == QpStatus::Optimal);
+    REQUIRE(solver.setHessian(H) == QpSetupStatus::Success);
     REQUIRE(solver.solve(f, unbounded(2, -1), unbounded(2, 1)) == QpStatus::Optimal);
     CHECK(near(solver.solution(), x));
     CHECK(solver.info().objective == Approx(-2.0 / 7).epsilon(1e-14));
@@ -312,7 +313,7 @@ TEST_CASE("QP closed form: iteration limit", "[qp][closed-form]") {
   // Settings are read by every solve: the same solver recovers with the default cap.
   mpc::QpSolver<double> solver(3, 0);
   solver.settings.max_iterations = cap;
-  REQUIRE(solver.setHessian(qp.H) == QpStatus::Optimal);
+  REQUIRE(solver.setHessian(qp.H) == QpSetupStatus::Success);
   CHECK(qptest::solveWith(solver, qp) == QpStatus::IterationLimit);
   solver.settings.max_iterations = 0;
   CHECK(qptest::solveWith(solver, qp) == QpStatus::Optimal);

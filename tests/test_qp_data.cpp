@@ -19,6 +19,7 @@
 
 namespace {
 
+using mpc::QpSetupStatus;
 using mpc::QpStatus;
 using mpc::sim::QpProblem;
 
@@ -40,7 +41,7 @@ void replaySequence(Solver& solver, const std::vector<QpProblem>& problems, bool
     REQUIRE(p.H.rows() == n);
     REQUIRE(p.x.has_value());
     if (current_h.size() == 0 || current_h != p.H) {
-      REQUIRE(solver.setHessian(p.H) == QpStatus::Optimal);
+      REQUIRE(solver.setHessian(p.H) == QpSetupStatus::Success);
       current_h = p.H;
     }
     if (warm && p.index > 0) solver.setWarmStart(guess);
@@ -109,7 +110,7 @@ bool objectiveMatches(const std::string& name, double objective, double referenc
 }
 
 struct MarosMeszarosRun {
-  QpStatus setup = QpStatus::NotRun;
+  QpSetupStatus setup = QpSetupStatus::InvalidInput;
   QpStatus status = QpStatus::NotRun;
   double objective = 0;  ///< ½xᵀHx + fᵀx + c
   double reference = 0;
@@ -185,7 +186,7 @@ TEST_CASE("QP data: Maros-Meszaros positive definite problems reach the referenc
   DYNAMIC_SECTION(name) {
     const MarosMeszarosRun run = solveMarosMeszaros(name);
     CAPTURE(run.objective, run.reference, run.seconds);
-    REQUIRE(run.setup == QpStatus::Optimal);
+    REQUIRE(run.setup == QpSetupStatus::Success);
     REQUIRE(run.status == QpStatus::Optimal);
     CHECK(run.solution_finite);
     CHECK(objectiveMatches(name, run.objective, run.reference));
@@ -213,10 +214,10 @@ TEST_CASE("QP data: Maros-Meszaros singular problems never claim a wrong optimum
     seconds += run.seconds;
     CAPTURE(toString(run.setup), toString(run.status), run.objective, run.reference);
     CHECK(run.solution_finite);
-    if (run.setup != QpStatus::Optimal) {
+    if (run.setup != QpSetupStatus::Success) {
       // setHessian failed: every solve must refuse.
       ++refused;
-      CHECK(run.setup == QpStatus::NotPositiveDefinite);
+      CHECK(run.setup == QpSetupStatus::NotPositiveDefinite);
       CHECK(run.status == QpStatus::InvalidInput);
     } else if (run.status == QpStatus::Optimal) {
       CHECK(objectiveMatches(row.name, run.objective, run.reference));

@@ -17,6 +17,7 @@
 
 namespace {
 
+using mpc::QpSetupStatus;
 using mpc::QpStatus;
 using qptest::QpData;
 using qptest::Rng;
@@ -46,7 +47,7 @@ template <typename Scalar>
 qptest::SolverOutput solveOnce(const QpData<Scalar>& qp, int extra_rows = 0,
                                mpc::QpInfo<Scalar>* info = nullptr) {
   mpc::QpSolver<Scalar> solver(qp.n(), qp.m() + extra_rows);
-  REQUIRE(solver.setHessian(qp.H) == QpStatus::Optimal);
+  REQUIRE(solver.setHessian(qp.H) == QpSetupStatus::Success);
   const QpStatus status = qptest::solveWith(solver, qp);
   CHECK(solver.info().status == status);
   if (info != nullptr) *info = solver.info();
@@ -165,7 +166,7 @@ TEST_CASE("QP random: infeasible problems are reported Infeasible",
   // Warm starts must not turn the verdict: from random sides of the
   // constraints (sides that exist), then from any side, ±infinity included.
   mpc::QpSolver<double> solver(qp.n(), qp.m());
-  REQUIRE(solver.setHessian(qp.H) == QpStatus::Optimal);
+  REQUIRE(solver.setHessian(qp.H) == QpSetupStatus::Success);
   typename mpc::QpSolver<double>::ActiveSet guess = solver.activeSet();
   const int n = qp.n();
   for (int c = 0; c < n + qp.m(); ++c) {
@@ -201,11 +202,11 @@ TEST_CASE("QP random: warm start gives the cold answer", "[qp][random][warm-star
   const QpData<double> qp = qptest::randomFeasibleQp(rng, o);
 
   mpc::QpSolver<double> cold(qp.n(), qp.m());
-  REQUIRE(cold.setHessian(qp.H) == QpStatus::Optimal);
+  REQUIRE(cold.setHessian(qp.H) == QpSetupStatus::Success);
   REQUIRE(qptest::solveWith(cold, qp) == QpStatus::Optimal);
 
   mpc::QpSolver<double> warm(qp.n(), qp.m());
-  REQUIRE(warm.setHessian(qp.H) == QpStatus::Optimal);
+  REQUIRE(warm.setHessian(qp.H) == QpSetupStatus::Success);
   typename mpc::QpSolver<double>::ActiveSet guess = cold.activeSet();
   const int n = qp.n();
   // The side `preferred` if that side of c is finite, else its other side if
@@ -277,8 +278,8 @@ TEST_CASE("QP random: fixed-size and dynamic solvers agree", "[qp][random][fixed
 
   mpc::QpSolver<double, 6, 5> fixed;
   mpc::QpSolver<double> dynamic(6, 5);
-  REQUIRE(fixed.setHessian(qp.H) == QpStatus::Optimal);
-  REQUIRE(dynamic.setHessian(qp.H) == QpStatus::Optimal);
+  REQUIRE(fixed.setHessian(qp.H) == QpSetupStatus::Success);
+  REQUIRE(dynamic.setHessian(qp.H) == QpSetupStatus::Success);
   const QpStatus a = qptest::solveWith(fixed, qp);
   const QpStatus b = qptest::solveWith(dynamic, qp);
   REQUIRE(a == QpStatus::Optimal);
@@ -291,7 +292,7 @@ TEST_CASE("QP random: fixed-size and dynamic solvers agree", "[qp][random][fixed
   const QpData<float> qpf = qp.cast<float>();
   mpc::QpSolver<float, 6, 5> single;
   if (o.condition <= 100.0) {
-    REQUIRE(single.setHessian(qpf.H) == QpStatus::Optimal);
+    REQUIRE(single.setHessian(qpf.H) == QpSetupStatus::Success);
     REQUIRE(qptest::solveWith(single, qpf) == QpStatus::Optimal);
     CHECK(relativeDistance(single.solution().cast<double>(), fixed.solution()) <= 1e-3);
   }
@@ -310,7 +311,7 @@ TEST_CASE("QP random: a copied solver is independent of its source", "[qp][rando
 
   auto source = std::make_unique<mpc::QpSolver<double, Eigen::Dynamic, Eigen::Dynamic>>(
       qp.n(), qp.m());
-  REQUIRE(source->setHessian(qp.H) == QpStatus::Optimal);
+  REQUIRE(source->setHessian(qp.H) == QpSetupStatus::Success);
   REQUIRE(qptest::solveWith(*source, qp) == QpStatus::Optimal);
   const qptest::SolverOutput expected = qptest::readOutput(*source, QpStatus::Optimal, qp.m());
   source->setWarmStart(source->activeSet());
@@ -319,7 +320,7 @@ TEST_CASE("QP random: a copied solver is independent of its source", "[qp][rando
   mpc::QpSolver<double> assigned(1, 0);
   assigned = *source;
   // Re-factor the source on other data, then destroy it: neither copy may notice.
-  REQUIRE(source->setHessian(other.H) == QpStatus::Optimal);
+  REQUIRE(source->setHessian(other.H) == QpSetupStatus::Success);
   REQUIRE(qptest::solveWith(*source, other) == QpStatus::Optimal);
   source.reset();
 
@@ -358,8 +359,8 @@ TEST_CASE("QP random: caller-supplied row directions give the same answer",
 
   mpc::QpSolver<double> plain(qp.n(), qp.m());
   mpc::QpSolver<double> given(qp.n(), qp.m());
-  REQUIRE(plain.setHessian(qp.H) == QpStatus::Optimal);
-  REQUIRE(given.setHessian(qp.H) == QpStatus::Optimal);
+  REQUIRE(plain.setHessian(qp.H) == QpSetupStatus::Success);
+  REQUIRE(given.setHessian(qp.H) == QpSetupStatus::Success);
   REQUIRE(qptest::solveWith(plain, qp) == QpStatus::Optimal);
   REQUIRE(given.solveWithDirections(qp.f, qp.lb, qp.ub, qp.A, qp.lA, qp.uA, directions) == QpStatus::Optimal);
   CHECK(relativeDistance(given.solution(), plain.solution()) <= 1e-10);
@@ -392,7 +393,7 @@ TEST_CASE("QP random: rows read in place or copied give the same answer",
   d_store.leftCols(qp.m()) = directions;
 
   mpc::QpSolver<double> solver(qp.n(), qp.m());
-  REQUIRE(solver.setHessian(qp.H) == QpStatus::Optimal);
+  REQUIRE(solver.setHessian(qp.H) == QpSetupStatus::Success);
   REQUIRE(qptest::solveWith(solver, qp) == QpStatus::Optimal);  // column-major, by columns
   const Eigen::VectorXd by_columns = solver.solution();
   REQUIRE(solver.solve(qp.f, qp.lb, qp.ub, a_row_major, qp.lA, qp.uA) == QpStatus::Optimal);
@@ -449,7 +450,7 @@ TEST_CASE("QP random: equal diagonal blocks of H share one inverse block",
   }
   qp.f = rng.normalVector(n);
   mpc::QpSolver<double> solver(n, 0);
-  REQUIRE(solver.setHessian(qp.H) == QpStatus::Optimal);
+  REQUIRE(solver.setHessian(qp.H) == QpSetupStatus::Success);
   REQUIRE(qptest::solveWith(solver, qp) == QpStatus::Optimal);
   const Eigen::VectorXd x0 = qp.H.llt().solve(-qp.f);
   CHECK(relativeDistance(solver.solution(), x0) <= 1e-12 * 1e3);
@@ -485,7 +486,7 @@ TEST_CASE("QP random: equal diagonal blocks of H share one inverse block",
   qp.uA = Eigen::VectorXd::Constant(m, 0.01);  // x = 0 is feasible; most rows bind
   const Eigen::MatrixXd directions = qp.H.llt().solve(qp.A.transpose());
   mpc::QpSolver<double> with_rows(n, m);
-  REQUIRE(with_rows.setHessian(qp.H) == QpStatus::Optimal);
+  REQUIRE(with_rows.setHessian(qp.H) == QpSetupStatus::Success);
   REQUIRE(with_rows.solveWithDirections(qp.f, qp.lb, qp.ub, qp.A, qp.lA, qp.uA, directions) ==
           QpStatus::Optimal);
   const Eigen::VectorXd given = with_rows.solution();

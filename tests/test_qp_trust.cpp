@@ -18,6 +18,7 @@
 
 namespace {
 
+using mpc::QpSetupStatus;
 using mpc::QpStatus;
 using mpc::sim::QpProblem;
 using qptest::QpData;
@@ -42,7 +43,7 @@ template <typename Scalar = double>
 Solved<Scalar> solveProblem(const QpData<double>& qp_in) {
   const QpData<Scalar> qp = qp_in.template cast<Scalar>();
   mpc::QpSolver<Scalar> solver(qp.n(), qp.m());
-  REQUIRE(solver.setHessian(qp.H) == QpStatus::Optimal);
+  REQUIRE(solver.setHessian(qp.H) == QpSetupStatus::Success);
   const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> A = qp.A;
   Solved<Scalar> out;
   out.status = solver.solve(qp.f, qp.lb, qp.ub, A, qp.lA, qp.uA);
@@ -145,7 +146,7 @@ TEST_CASE("QP trust: wrong caller-supplied directions never give a wrong Optimal
     o.m_eq = 1;
     const QpData<double> qp = qptest::randomFeasibleQp(rng, o);
     mpc::QpSolver<double> solver(qp.n(), qp.m());
-    REQUIRE(solver.setHessian(qp.H) == QpStatus::Optimal);
+    REQUIRE(solver.setHessian(qp.H) == QpSetupStatus::Success);
     // Right directions, then three kinds of wrong ones.
     Eigen::MatrixXd directions = qp.H.llt().solve(qp.A.transpose());
     if (trial % 4 == 1) directions *= 1.5;
@@ -269,7 +270,7 @@ TEST_CASE("QP trust: every exit leaves a finite x and a distinct status", "[qp][
   o.p_tight = 0.8;
   QpData<double> qp = qptest::randomFeasibleQp(rng, o);
   mpc::QpSolver<double> solver(qp.n(), qp.m());
-  REQUIRE(solver.setHessian(qp.H) == QpStatus::Optimal);
+  REQUIRE(solver.setHessian(qp.H) == QpSetupStatus::Success);
   REQUIRE(qptest::solveWith(solver, qp) == QpStatus::Optimal);
   const int needed = solver.info().iterations;
   REQUIRE(needed >= 2);
@@ -357,8 +358,8 @@ TEST_CASE("QP trust: a solver for small blocks solves them in place and grows on
   const auto solveBoth = [&](const Eigen::Matrix<double, 5, 5>& hessian, int expected_block) {
     mpc::QpSolver<double, 5, 1, 2> small;
     mpc::QpSolver<double> any(5, 1);
-    REQUIRE(small.setHessian(hessian) == QpStatus::Optimal);
-    REQUIRE(any.setHessian(hessian) == QpStatus::Optimal);
+    REQUIRE(small.setHessian(hessian) == QpSetupStatus::Success);
+    REQUIRE(any.setHessian(hessian) == QpSetupStatus::Success);
     CHECK(small.maxBlock() == expected_block);
     REQUIRE(small.solve(f, lb, ub, a, la, ua) == QpStatus::Optimal);
     REQUIRE(any.solve(f, lb, ub, a, la, ua) == QpStatus::Optimal);
@@ -376,6 +377,6 @@ TEST_CASE("QP trust: a solver for small blocks solves them in place and grows on
   // The entries of a nullary expression are read in place.
   mpc::QpSolver<double, 5, 1, 2> lazy;
   const auto entry = [&h](Eigen::Index i, Eigen::Index j) { return h(i, j); };
-  REQUIRE(lazy.setHessian(Eigen::Matrix<double, 5, 5>::NullaryExpr(5, 5, entry)) == QpStatus::Optimal);
+  REQUIRE(lazy.setHessian(Eigen::Matrix<double, 5, 5>::NullaryExpr(5, 5, entry)) == QpSetupStatus::Success);
   CHECK(lazy.maxBlock() == 2);
 }

@@ -124,8 +124,8 @@ class ObstacleScenario {
   /// Gives a freshly built planner the obstacle; false if it refuses either.
   bool setUp(PlannerType& planner) const {
     const std::array<mpc::Obstacle<Scalar>, 1> obstacles{obstacle()};
-    return planner.status() == mpc::PlannerStatus::Success &&
-           planner.setObstacles(obstacles) == mpc::PlannerStatus::Success;
+    return planner.setupStatus() == mpc::PlannerSetupStatus::Success &&
+           planner.setObstacles(obstacles) == mpc::PlannerSetupStatus::Success;
   }
 
   /// The plant state at step k (measured exactly: no noise in this run).

@@ -8,7 +8,10 @@
 #include <mpc/model.hpp>
 #include <mpc/obstacles.hpp>
 #include <mpc/path_smoothing.hpp>
+#include <mpc/planner_config.hpp>
+#include <mpc/planner_status.hpp>
 #include <mpc/qp/qp_solver.hpp>
+#include <mpc/step_result.hpp>
 
 #include <array>
 #include <cmath>
@@ -16,263 +19,6 @@
 #include <optional>
 
 namespace mpc {
-
-/// Outcome of a planner call. `isClean()` tells a fully trusted plan from the
-/// rest; every status still comes with a finite command within the bounds.
-enum class PlannerStatus {
-  NotRun,                     ///< no step yet
-  Success,                    ///< QP optimal; the plan outside every sphere (its samples,
-                              ///< or its whole path with continuous_clearance)
-  RefinementBudgetExhausted,  ///< QP optimal, but a predicted sample is still inside a
-                              ///< sphere after config.max_refinements extra rows
-  RowCapacityExceeded,        ///< more rows were wanted than MaxRows: the earliest
-                              ///< samples' rows were kept
-  ObstaclesSoftened,          ///< the rows made the hard QP infeasible: solved with an
-                              ///< exactly penalised slack
-  ObstacleRowsDropped,        ///< the rows made the hard QP infeasible: solved without
-                              ///< them (InfeasibleRows::Drop, the paper's rule)
-  InsideObstacle,             ///< the vehicle is inside a safety sphere; rows were softened
-  PreviousPlanUsed,           ///< no QP answer (see hard_qp, soft_qp): the previous plan
-                              ///< shifted by one step
-  Braking,                    ///< no QP answer and no usable previous plan: braking
-  BudgetExhausted,            ///< the step's active-set budget ran out: previous plan
-                              ///< shifted, else braking (see fallback)
-  InvalidState,               ///< NaN/Inf in the measured state, or a state so large that
-                              ///< the cost overflows: braking command
-  InvalidReference,           ///< NaN/Inf, wrong size, or so large that the cost
-                              ///< overflows: braking command
-  InvalidTime,                ///< the step's time is not finite or not after the last
-                              ///< step's: braking command, the clock and plan kept
-  InvalidObstacle,            ///< setObstacles() refused the set (the old set is kept)
-  InvalidConfig,              ///< the configuration was refused: see configIssue()
-};
-
-constexpr const char* toString(PlannerStatus status) {
-  switch (status) {
-    case PlannerStatus::NotRun: return "not run";
-    case PlannerStatus::Success: return "success";
-    case PlannerStatus::RefinementBudgetExhausted: return "refinement budget exhausted";
-    case PlannerStatus::RowCapacityExceeded: return "row capacity exceeded";
-    case PlannerStatus::ObstaclesSoftened: return "obstacles softened";
-    case PlannerStatus::ObstacleRowsDropped: return "obstacle rows dropped";
-    case PlannerStatus::InsideObstacle: return "inside obstacle";
-    case PlannerStatus::PreviousPlanUsed: return "previous plan used";
-    case PlannerStatus::Braking: return "braking";
-    case PlannerStatus::BudgetExhausted: return "budget exhausted";
-    case PlannerStatus::InvalidState: return "invalid state";
-    case PlannerStatus::InvalidReference: return "invalid reference";
-    case PlannerStatus::InvalidTime: return "invalid time";
-    case PlannerStatus::InvalidObstacle: return "invalid obstacle";
-    case PlannerStatus::InvalidConfig: return "invalid config";
-  }
-  return "unknown";
-}
-
-/// The plan is the QP optimum and keeps every predicted sample outside every sphere.
-constexpr bool isClean(PlannerStatus status) { return status == PlannerStatus::Success; }
-
-/// Which safety net produced the command.
-enum class Fallback {
-  None,          ///< the hard QP's optimum
-  SoftRows,      ///< the QP with one slack on all obstacle rows, penalised exactly
-  DroppedRows,   ///< the QP without its obstacle rows (InfeasibleRows::Drop)
-  PreviousPlan,  ///< the previous plan, shifted one step
-  Braking,       ///< decelerate: u = clamp(−v / braking_time)
-};
-
-constexpr const char* toString(Fallback fallback) {
-  switch (fallback) {
-    case Fallback::None: return "none";
-    case Fallback::SoftRows: return "soft rows";
-    case Fallback::DroppedRows: return "dropped rows";
-    case Fallback::PreviousPlan: return "previous plan";
-    case Fallback::Braking: return "braking";
-  }
-  return "unknown";
-}
-
-/// What a step does when its obstacle rows make the hard QP infeasible.
-enum class InfeasibleRows {
-  Soften,  ///< solve again with one exactly penalised slack on all rows
-  Drop,    ///< solve again without the rows (the paper: the plan may enter a sphere)
-};
-
-constexpr const char* toString(InfeasibleRows rule) {
-  return rule == InfeasibleRows::Soften ? "soften" : "drop";
-}
-
-/// What a refused configuration got wrong.
-enum class ConfigIssue {
-  None,
-  SamplingTime,       ///< h must be finite and > 0, with (N·h)² finite
-  TrackingWeight,     ///< Q must be finite, symmetric, ≥ 0
-  InputWeight,        ///< R must be finite, symmetric, > 0
-  InputChangeWeight,  ///< S must be finite, symmetric, ≥ 0
-  InputBounds,        ///< bounds finite with lower ≤ upper and (N·h)²·|bound| finite
-  ApsThreshold,       ///< ē finite and ≥ 0
-  ActivationMargin,   ///< finite and ≥ 0
-  Fallbacks,          ///< slack_penalty, slack_weight, braking_time finite and > 0;
-                      ///< max_refinements, max_plan_reuse ≥ 0
-  Budget,             ///< active_set_budget ≥ 0; qp tolerances finite and > 0,
-                      ///< its counts ≥ 0
-  Hessian,            ///< the resulting H is not positive definite enough to factor
-};
-
-constexpr const char* toString(ConfigIssue issue) {
-  switch (issue) {
-    case ConfigIssue::None: return "none";
-    case ConfigIssue::SamplingTime: return "sampling time must be finite and positive";
-    case ConfigIssue::TrackingWeight: return "tracking weight Q must be finite, symmetric, >= 0";
-    case ConfigIssue::InputWeight: return "input weight R must be finite, symmetric, > 0";
-    case ConfigIssue::InputChangeWeight:
-      return "input-change weight S must be finite, symmetric, >= 0";
-    case ConfigIssue::InputBounds: return "input bounds must be finite with lower <= upper";
-    case ConfigIssue::ApsThreshold: return "APS threshold must be finite and >= 0";
-    case ConfigIssue::ActivationMargin: return "activation margin must be finite and >= 0";
-    case ConfigIssue::Fallbacks:
-      return "slack penalty/weight and braking time must be > 0, max_refinements and "
-             "max_plan_reuse >= 0";
-    case ConfigIssue::Budget:
-      return "active-set budget and QP counts must be >= 0, QP tolerances finite and > 0";
-    case ConfigIssue::Hessian: return "the QP Hessian is not positive definite";
-  }
-  return "unknown";
-}
-
-/// Planner configuration. The numbers default to the paper's values (§4);
-/// the row and smoothing rules default to the library's safer versions of
-/// the paper's, and paper() switches every one of them back (README: the
-/// paper preset and the default).
-template <typename Scalar>
-struct PlannerConfig {
-  using Vector3 = Eigen::Matrix<Scalar, 3, 1>;
-  // -- model and cost (eq. 1, 11)
-  Scalar sampling_time = Scalar(0.2);                            ///< h, s
-  Vector3 tracking_weight = Vector3::Constant(Scalar(1));        ///< diag of Q per axis
-  Vector3 input_weight = Vector3::Constant(Scalar(0.04));        ///< diag of R per axis
-  Vector3 input_change_weight = Vector3::Constant(Scalar(0.005));  ///< diag of S per axis
-  // -- input bounds (eq. 16), per axis, m/s²
-  Vector3 input_lower = Vector3::Constant(Scalar(-1));
-  Vector3 input_upper = Vector3::Constant(Scalar(1));
-  // -- obstacles (eq. 12–15)
-  ObstacleRowPolicy row_policy = ObstacleRowPolicy::EveryCollision;
-  /// A previous-plan sample gets a row when within radius + margin of the
-  /// centre. A margin > 0 keeps the row for a sample the last plan left on the
-  /// tangent plane (d = r ± 1e-9), which would otherwise chatter.
-  Scalar activation_margin = Scalar(0.05);
-  /// Extra solves allowed per step to add rows for plan samples that the
-  /// first solve leaves inside a sphere (exact distance, not the linearisation).
-  int max_refinements = 3;
-  /// The first step has no previous plan: true linearises its rows at the
-  /// unforced prediction; false (the paper) gives it no rows.
-  bool rows_at_first_step = true;
-  /// Sample N has no previous-plan sample at the same time: true linearises
-  /// its row at the previous plan's last state extrapolated one step; false
-  /// (the paper) gives it no row.
-  bool extrapolate_last_sample = true;
-  /// Hard QP infeasible because of its rows: soften them, or drop them (the paper).
-  InfeasibleRows infeasible_rows = InfeasibleRows::Soften;
-  /// true: keep the model's continuous path (constant acceleration over each
-  /// step) outside every sphere, not only its samples: each row enforces the
-  /// inflated radius of obstacles.hpp and the refinements check every step's
-  /// chord. false (the paper): the samples only.
-  bool continuous_clearance = true;
-  // -- path smoothing (eq. 20–21)
-  SmoothingMode smoothing = SmoothingMode::Asynchronous;
-  Scalar aps_threshold = Scalar(0.3);  ///< ē, m
-  /// Beyond the paper: APS plans from the measurement, not its own prediction,
-  /// while the measured position is within radius + activation_margin (plus
-  /// one step's travel at the measured speed) of a sphere. Eq. 21 alone lets
-  /// a disturbance carry the vehicle into a sphere before the error reaches
-  /// ē, the plan still starting outside it; near an obstacle the plan must
-  /// start where the vehicle is. false: eq. 21 exactly.
-  bool aps_measured_near_obstacles = true;
-  // -- fallbacks
-  Scalar slack_penalty = Scalar(1e4);  ///< linear price of the obstacle slack (exact penalty)
-  Scalar slack_weight = Scalar(1);     ///< quadratic price of the slack (keeps H definite)
-  Scalar braking_time = Scalar(0.5);   ///< braking command u = clamp(−v / braking_time)
-  /// Consecutive steps the previous plan may stand in for a failed QP; the
-  /// next failure brakes. Each reuse shifts the plan by one step, so beyond
-  /// a few steps it holds its last input.
-  int max_plan_reuse = 5;
-  // -- work per step
-  /// Settings of the step's QP solves. max_iterations caps each solve; the
-  /// budget below caps them together.
-  QpSettings<Scalar> qp{};
-  /// Active-set changes allowed in one step, shared by the hard solve, its
-  /// refinements and the soft solve (qp.max_rebuilds bounds the QP's factor
-  /// rebuilds, which it does not count). When it runs out the step returns
-  /// BudgetExhausted with the previous plan or braking. 0 picks
-  /// 10·(3N + 1), which the paper's scenarios stay below.
-  int active_set_budget = 0;
-
-  /// The paper's algorithm as written (eq. 12–15, 20–21): rows only from the
-  /// previous step's prediction ŷ[j|k−1], j = 2 … N, at horizon index j − 1;
-  /// the first sample of each sphere strictly inside r, no activation margin,
-  /// no refinement rows, no rows at the first step; APS by eq. 21 alone; a
-  /// hard QP made infeasible by its rows is solved without them.
-  static PlannerConfig paper() {
-    PlannerConfig config;
-    config.row_policy = ObstacleRowPolicy::FirstCollision;
-    config.activation_margin = Scalar(0);
-    config.max_refinements = 0;
-    config.rows_at_first_step = false;
-    config.extrapolate_last_sample = false;
-    config.infeasible_rows = InfeasibleRows::Drop;
-    config.aps_measured_near_obstacles = false;
-    config.continuous_clearance = false;
-    return config;
-  }
-};
-
-/// One obstacle row of a step: which obstacle, which horizon sample.
-struct ObstacleRowInfo {
-  int obstacle = -1;  ///< index into the obstacle set
-  int sample = 0;     ///< i of ŷ[i|k], 1 … N
-};
-
-/// Everything one step produced. Sizes are fixed by N; nothing allocates.
-template <typename Scalar, int N, int MaxRows>
-struct StepResult {
-  PlannerStatus status = PlannerStatus::NotRun;
-  Fallback fallback = Fallback::None;
-  QpStatus hard_qp = QpStatus::NotRun;  ///< the last hard solve (NotRun: none this step)
-  QpStatus soft_qp = QpStatus::NotRun;  ///< the last soft solve (NotRun: none this step)
-  Input<Scalar> command = Input<Scalar>::Zero();  ///< û₀: the acceleration to apply, m/s²
-  detail::Matrix<Scalar, input_size, N> planned_inputs;    ///< 3×N, û₀ … û_{N−1}
-  detail::Matrix<Scalar, state_size, N> predicted_states;  ///< 6×N, x̂₁ … x̂_N
-  SmoothingDecision<Scalar> smoothing;  ///< fed state, APS error, reset
-  int num_rows = 0;                     ///< obstacle rows built (in the final QP unless dropped)
-  std::array<ObstacleRowInfo, MaxRows> rows{};  ///< the first num_rows are used
-  int qp_solves = 0;                    ///< QP solves this step (1 + refinements + soft)
-  int active_set_changes = 0;           ///< summed over this step's solves (the budget's unit)
-  QpInfo<Scalar> qp;                    ///< info of the last QP solve
-  /// min over spheres of the plan's distance minus r (negative: inside), m: with
-  /// continuous_clearance a lower bound over its whole path from the fed
-  /// state on (pathClearanceBound), else over its samples ‖ŷᵢ − Oᵢ‖
-  Scalar min_clearance = std::numeric_limits<Scalar>::infinity();
-};
-
-/// The hard QP of a planner step, for logging and replay (the `.qpseq` files
-/// are such logs): minimise ½ÛᵀHÛ + fᵀÛ s.t. lower ≤ Û ≤ upper and
-/// row_lower ≤ rows·Û ≤ row_upper, with H = Planner::hessian(). Views into
-/// the planner: valid until the next step().
-template <typename Scalar>
-struct QpView {
-  using MatrixRef = Eigen::Ref<const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>>;
-  using RowsRef =
-      Eigen::Ref<const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>;
-  using VectorRef = Eigen::Ref<const Eigen::Matrix<Scalar, Eigen::Dynamic, 1>>;
-  VectorRef gradient;   ///< f, 3N
-  VectorRef lower;      ///< 3N
-  VectorRef upper;      ///< 3N
-  RowsRef rows;         ///< m×3N obstacle rows
-  VectorRef row_lower;  ///< m
-  VectorRef row_upper;  ///< m (+inf)
-  /// 3N×m: H⁻¹ times each row (transposed), which the planner forms from a
-  /// precomputed H⁻¹Φᵀ and passes to the solver so that it need not.
-  MatrixRef row_directions;
-};
 
 /// Obstacle rows a planner holds by default: one per horizon sample for a
 /// sphere the previous plan meets along its whole length, as many again for
@@ -326,7 +72,7 @@ class Planner {
   using HessianExpression =
       Eigen::CwiseNullaryOp<HessianEntry, Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>>;
 
-  /// Builds everything that depends on the configuration. Check status().
+  /// Builds everything that depends on the configuration. Check setupStatus().
   explicit Planner(const Config& config = Config());
 
   /// Replaces the per-axis diagonal weights by full 3N×3N matrices Q, R, S
@@ -334,14 +80,14 @@ class Planner {
   /// matrices (about 3·(3N)² scalars) and, when the weights couple the
   /// axes, the QP workspace for a dense H.
   template <typename DerivedQ, typename DerivedR, typename DerivedS>
-  PlannerStatus setWeightMatrices(const Eigen::MatrixBase<DerivedQ>& q,
+  PlannerSetupStatus setWeightMatrices(const Eigen::MatrixBase<DerivedQ>& q,
                                   const Eigen::MatrixBase<DerivedR>& r,
                                   const Eigen::MatrixBase<DerivedS>& s);
 
   /// Replaces the obstacle set (at most MaxObstacles, each isValid()).
   /// Refused sets return InvalidObstacle and leave the old set in place.
   template <typename Container>
-  PlannerStatus setObstacles(const Container& obstacles);
+  PlannerSetupStatus setObstacles(const Container& obstacles);
   void clearObstacles() { num_obstacles_ = 0; }
 
   /// One MPC step at `time` (s, monotonic, any rate): `measured` is the state
@@ -367,8 +113,14 @@ class Planner {
   /// runs on (obstacles stay where their time stamps put them).
   void reset();
 
+  /// The last step's result; result().status is the step's status.
   const Result& result() const { return result_; }
-  PlannerStatus status() const { return config_status_; }
+  /// Whether the configuration (and weights) were accepted; steps brake otherwise.
+  PlannerSetupStatus setupStatus() const {
+    return config_issue_ == ConfigIssue::None ? PlannerSetupStatus::Success
+                                              : PlannerSetupStatus::InvalidConfig;
+  }
+  /// What a refused configuration got wrong (None when accepted).
   ConfigIssue configIssue() const { return config_issue_; }
   const Config& config() const { return config_; }
   int numObstacles() const { return num_obstacles_; }
@@ -447,7 +199,6 @@ class Planner {
 
   Config config_;
   ConfigIssue config_issue_ = ConfigIssue::None;
-  PlannerStatus config_status_ = PlannerStatus::InvalidConfig;
 
   // Cache: depends on the configuration only.
   detail::Vector<Scalar, N> phi_;  ///< φ_d = h²(d + ½): sample i's position from input i−1−d

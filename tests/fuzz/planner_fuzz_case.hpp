@@ -309,7 +309,7 @@ std::string runTyped(Bytes& in) {
 
   const mpc::PlannerConfig<Scalar> config = decodeConfig<Scalar>(in);
   P planner(config);
-  const bool accepted = planner.status() == mpc::PlannerStatus::Success;
+  const bool accepted = planner.setupStatus() == mpc::PlannerSetupStatus::Success;
   const Scalar h = config.sampling_time;
   const int budget = config.active_set_budget > 0 ? config.active_set_budget : 10 * (3 * N + 1);
 
@@ -322,16 +322,16 @@ std::string runTyped(Bytes& in) {
   for (int i = 0; i < count; ++i) wanted.push_back(decodeObstacle<Scalar>(in, base, wanted));
   bool all_valid = true;
   for (const Ob& o : wanted) all_valid = all_valid && mpc::isValid(o);
-  const mpc::PlannerStatus set = planner.setObstacles(wanted);
+  const mpc::PlannerSetupStatus set = planner.setObstacles(wanted);
   std::string context = std::string(L::is_float ? "float" : "double") + " N=" + std::to_string(N) +
                         " config{" + describe(config) + "} accepted=" + std::to_string(accepted) +
                         " configIssue=" + mpc::toString(planner.configIssue()) +
                         " obstacles{" + describe(wanted) + "} setObstacles=" + mpc::toString(set);
-  if ((set == mpc::PlannerStatus::Success) != all_valid) {
+  if ((set == mpc::PlannerSetupStatus::Success) != all_valid) {
     return "setObstacles returned " + std::string(mpc::toString(set)) + " for a set that is " +
            (all_valid ? "valid" : "invalid") + "; " + context;
   }
-  if (set == mpc::PlannerStatus::Success) obstacles = wanted;
+  if (set == mpc::PlannerSetupStatus::Success) obstacles = wanted;
   if (planner.numObstacles() != static_cast<int>(obstacles.size())) {
     return "numObstacles() " + std::to_string(planner.numObstacles()) + " after setObstacles; " +
            context;
@@ -504,7 +504,7 @@ std::string runTyped(Bytes& in) {
                   " above the budget " + std::to_string(budget));
     }
     // The clearance promise of a clean step.
-    if (mpc::isClean(status)) {
+    if (mpc::succeeded(status)) {
       Scalar largest = Scalar(1);
       for (const Ob& o : obstacles) largest = std::max(largest, o.radius);
       const long double tol =

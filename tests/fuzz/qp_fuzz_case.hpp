@@ -143,7 +143,7 @@ std::string solveAndJudge(Solver& solver, const Case& c) {
   const VectorS lA = c.lA.cast<Scalar>(), uA = c.uA.cast<Scalar>();
   const RowMajorS A = c.A.cast<Scalar>();
   const int m = static_cast<int>(A.rows());
-  const mpc::QpStatus setup = solver.setHessian(H);
+  const mpc::QpSetupStatus setup = solver.setHessian(H);
   const qporacle::Problem p = qporacle::makeProblem(H, f, lb, ub, A, lA, uA);
   const auto tp = static_cast<qporacle::Real>(solver.settings.primal_tolerance);
   const auto td = static_cast<qporacle::Real>(solver.settings.dual_tolerance);
@@ -174,7 +174,7 @@ std::string solveAndJudge(Solver& solver, const Case& c) {
         !std::isfinite(info.dual_residual) || !std::isfinite(info.tolerance_ratio)) {
       return std::string(which) + ": non-finite info";
     }
-    if (setup != mpc::QpStatus::Optimal && status != mpc::QpStatus::InvalidInput) {
+    if (setup != mpc::QpSetupStatus::Success && status != mpc::QpStatus::InvalidInput) {
       return std::string(which) + ": solved without a Hessian";
     }
     const qporacle::Answer a = qporacle::readAnswer(solver, m);

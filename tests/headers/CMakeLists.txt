@@ -75,3 +75,12 @@ add_test(NAME headers.qp_standalone
                  "-DWORK=${CMAKE_CURRENT_BINARY_DIR}/qp_standalone" "-DCXX=${CMAKE_CXX_COMPILER}"
                  "-DEIGEN=${EIGEN3_INCLUDE_DIR}" -P "${CMAKE_CURRENT_SOURCE_DIR}/qp_standalone.cmake")
 set_tests_properties(headers.qp_standalone PROPERTIES LABELS headers)
+
+# The umbrella is the control loop's header: the calibration fits, which
+# allocate, stay out of it (the compiler's include trace must not name them).
+add_test(NAME headers.umbrella_without_calibration
+         COMMAND "${CMAKE_CXX_COMPILER}" -std=c++17 -H -fsyntax-only
+                 -I "${PROJECT_SOURCE_DIR}/include" -isystem "${EIGEN3_INCLUDE_DIR}"
+                 -x c++ "${PROJECT_SOURCE_DIR}/include/mpc/mpc.hpp")
+set_tests_properties(headers.umbrella_without_calibration PROPERTIES
+                     LABELS headers FAIL_REGULAR_EXPRESSION "attitude_(calibration|fit)\\.hpp")

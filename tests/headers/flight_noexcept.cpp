@@ -11,12 +11,12 @@
 int main() {
   using Planner = mpc::Planner<20, float>;
   static Planner planner;  // static: flight code keeps it off the stack too
-  if (planner.status() != mpc::PlannerStatus::Success) return 1;
+  if (planner.setupStatus() != mpc::PlannerSetupStatus::Success) return 1;
   mpc::Obstacle<float> sphere;
   sphere.centre << 0.0f, 0.0f, 0.75f;
   sphere.radius = 0.25f;
   const std::array<mpc::Obstacle<float>, 1> obstacles{sphere};
-  if (planner.setObstacles(obstacles) != mpc::PlannerStatus::Success) return 2;
+  if (planner.setObstacles(obstacles) != mpc::PlannerSetupStatus::Success) return 2;
   const mpc::AttitudeThrustMap<float> map{mpc::AttitudeThrustMapSettings<float>{}};
   mpc::State<float> x;
   x << 0.0f, 0.0f, 0.2f, 0.0f, 0.0f, 0.0f;

@@ -12,7 +12,7 @@ file(WRITE "${WORK}/use.cpp" [=[
 
 int main() {
   mpc::QpSolver<double, 2, 1> solver;
-  if (solver.setHessian(Eigen::Matrix2d::Identity()) != mpc::QpStatus::Optimal) return 1;
+  if (solver.setHessian(Eigen::Matrix2d::Identity()) != mpc::QpSetupStatus::Success) return 1;
   const Eigen::Vector2d f(-1.0, -1.0);
   const Eigen::Vector2d lower = Eigen::Vector2d::Constant(-10.0);
   const Eigen::Vector2d upper = Eigen::Vector2d::Constant(10.0);

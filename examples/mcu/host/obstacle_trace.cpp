@@ -52,7 +52,7 @@ int run(const char* path) {
     const auto& r = planner->result();
     status[k] = static_cast<int>(r.status);
     for (int i = 0; i < 3; ++i) command[k][i] = r.command(i);
-    clean += mpc::isClean(r.status) ? 1 : 0;
+    clean += mpc::succeeded(r.status) ? 1 : 0;
     with_rows += r.num_rows > 0 ? 1 : 0;
     scenario.advance(k, r.command);
     if (k >= 10) {

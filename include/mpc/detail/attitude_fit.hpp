@@ -1,6 +1,6 @@
 // Internal least-squares helpers for calibrating the paper's affine map (eq. 23) and its
 // piecewise-linear thrust variant. Calibration code: these allocate (dynamic Eigen types).
-// Not part of the public API: include <mpc/attitude_thrust_map.hpp> instead.
+// Not part of the public API: include <mpc/attitude_calibration.hpp> instead.
 #pragma once
 
 #include <Eigen/Core>

@@ -52,8 +52,6 @@ Planner<N, Scalar, MaxObstacles, MaxRows>::Planner(const Config& config) : confi
     deviation_ = chordDeviation(detail::safeNorm(largest), h);
   }
   config_issue_ = factor();
-  config_status_ = config_issue_ == ConfigIssue::None ? PlannerStatus::Success
-                                                      : PlannerStatus::InvalidConfig;
   smoother_ = PathSmoother<Scalar>(config_.aps_threshold, config_.smoothing);
 }
 
@@ -131,7 +129,7 @@ ConfigIssue Planner<N, Scalar, MaxObstacles, MaxRows>::factor() {
     return hessianEntry(static_cast<int>(i), static_cast<int>(j));
   };
   using Dense = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
-  if (qp_.setHessian(Dense::NullaryExpr(qp_vars, qp_vars, entry)) != QpStatus::Optimal) {
+  if (!succeeded(qp_.setHessian(Dense::NullaryExpr(qp_vars, qp_vars, entry)))) {
     return ConfigIssue::Hessian;
   }
   // Row 3c + a of Φ (sample c + 1, axis a) is φ_{c−j} at inputs 3j + a, j ≤ c.
@@ -166,11 +164,11 @@ void Planner<N, Scalar, MaxObstacles, MaxRows>::buildBounds() {
 
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 template <typename DerivedQ, typename DerivedR, typename DerivedS>
-PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::setWeightMatrices(
+PlannerSetupStatus Planner<N, Scalar, MaxObstacles, MaxRows>::setWeightMatrices(
     const Eigen::MatrixBase<DerivedQ>& q, const Eigen::MatrixBase<DerivedR>& r,
     const Eigen::MatrixBase<DerivedS>& s) {
   if (config_issue_ != ConfigIssue::None && config_issue_ != ConfigIssue::Hessian) {
-    return PlannerStatus::InvalidConfig;
+    return PlannerSetupStatus::InvalidConfig;
   }
   using Dense = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
   // Definiteness by Cholesky: M > 0 if M factors; M ≥ 0 if M + δI factors
@@ -189,7 +187,7 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::setWeightMatrices(
                             : !check(r, true) ? ConfigIssue::InputWeight
                             : !check(s, false) ? ConfigIssue::InputChangeWeight
                                                : ConfigIssue::None;
-  if (issue != ConfigIssue::None) return PlannerStatus::InvalidConfig;
+  if (issue != ConfigIssue::None) return PlannerSetupStatus::InvalidConfig;
   // Φ = C'B' and C'A' from the closed form, then the cost maps of eq. 11.
   Dense phi_full = Dense::Zero(num_inputs, num_inputs);
   Dense free_positions = Dense::Zero(num_inputs, state_size);
@@ -210,21 +208,20 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::setWeightMatrices(
                                 full.from_reference, full.from_previous_input);
   full_ = std::move(full);
   config_issue_ = factor();
-  config_status_ = config_issue_ == ConfigIssue::None ? PlannerStatus::Success
-                                                      : PlannerStatus::InvalidConfig;
-  return config_status_;
+  return setupStatus();
 }
 
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 template <typename Container>
-PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::setObstacles(const Container& obstacles) {
+PlannerSetupStatus Planner<N, Scalar, MaxObstacles, MaxRows>::setObstacles(
+    const Container& obstacles) {
   int count = 0;
   for (const auto& o : obstacles) {
-    if (!isValid(o) || ++count > MaxObstacles) return PlannerStatus::InvalidObstacle;
+    if (!isValid(o) || ++count > MaxObstacles) return PlannerSetupStatus::InvalidObstacle;
   }
   num_obstacles_ = 0;
   for (const auto& o : obstacles) obstacles_[static_cast<std::size_t>(num_obstacles_++)] = o;
-  return PlannerStatus::Success;
+  return PlannerSetupStatus::Success;
 }
 
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>

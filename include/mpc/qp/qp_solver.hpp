@@ -110,12 +110,12 @@ class QpSolver {
 
   /// Factors H (Cholesky, once, block by block) and stores H⁻¹. H may be any
   /// expression, a nullary one included: its entries are read in place.
-  /// Returns Optimal on success, InvalidInput for a wrong size, NaN/Inf or an
+  /// Returns Success, InvalidInput for a wrong size, NaN/Inf or an
   /// asymmetric H, and NotPositiveDefinite when H is not positive definite or
   /// its condition number exceeds settings.max_condition. Until it succeeds,
   /// solve() returns InvalidInput.
   template <typename DerivedH>
-  QpStatus setHessian(const Eigen::MatrixBase<DerivedH>& hessian);
+  QpSetupStatus setHessian(const Eigen::MatrixBase<DerivedH>& hessian);
 
   /// Solves with bounds only.
   template <typename DerivedF, typename DerivedL, typename DerivedU>
@@ -131,8 +131,8 @@ class QpSolver {
   ///
   /// On Optimal, solution() is the verified minimiser; on Inaccurate the best
   /// point found. On Infeasible, the limits or NumericalError it is the last
-  /// finite iterate, which may violate constraints; on InvalidInput or
-  /// NotPositiveDefinite it is zero. A pending warm start is consumed.
+  /// finite iterate, which may violate constraints; on InvalidInput it is
+  /// zero. A pending warm start is consumed.
   template <typename DerivedF, typename DerivedL, typename DerivedU, typename DerivedA,
             typename DerivedLA, typename DerivedUA>
   QpStatus solve(const Eigen::MatrixBase<DerivedF>& f, const Eigen::MatrixBase<DerivedL>& lb,
@@ -162,12 +162,12 @@ class QpSolver {
   /// wrong guess costs iterations, never correctness. InvalidInput (and no
   /// warm start) for a wrong length.
   template <typename DerivedS>
-  QpStatus setWarmStart(const Eigen::MatrixBase<DerivedS>& active);
+  QpSetupStatus setWarmStart(const Eigen::MatrixBase<DerivedS>& active);
 
   /// out = H⁻¹v for a vector of n (after setHessian; InvalidInput before, or
   /// for wrong sizes). Costs Σ (block size)².
   template <typename DerivedV, typename DerivedOut>
-  QpStatus multiplyByHessianInverse(const Eigen::MatrixBase<DerivedV>& v,
+  QpSetupStatus multiplyByHessianInverse(const Eigen::MatrixBase<DerivedV>& v,
                                     const Eigen::MatrixBase<DerivedOut>& out);
 
   /// Largest diagonal block the workspace holds (MaxBlock, or n once grown).

@@ -10,9 +10,9 @@
 
 namespace mpc {
 
-/// Outcome of a QP setup or solve. Success is `QpStatus::Optimal`; every other
-/// value except `NotRun` is a failure whose meaning is documented below. After
-/// any solve, solution() is finite.
+/// Outcome of a QP solve. Success is `QpStatus::Optimal` (succeeded()); every
+/// other value except `NotRun` is a failure whose meaning is documented below.
+/// After any solve, solution() is finite. Set-up calls return QpSetupStatus.
 ///
 /// The acceptance tests. Write every constraint as a normal N_c (e_i for the
 /// bound of variable i, row a_k for row k) with its sides, y_c for its
@@ -56,7 +56,6 @@ enum class QpStatus {
   /// Arithmetic broke down (a non-finite multiplier, or the tests fail beyond
   /// inaccurate_ratio after refinement): no usable answer.
   NumericalError,
-  NotPositiveDefinite,  ///< H is not (numerically) positive definite
   InvalidInput,         ///< wrong sizes, NaN/Inf, lb > ub, lA > uA, no Hessian
 };
 
@@ -70,11 +69,32 @@ constexpr const char* toString(QpStatus status) {
     case QpStatus::IterationLimit: return "iteration limit";
     case QpStatus::RebuildLimit: return "rebuild limit";
     case QpStatus::NumericalError: return "numerical error";
-    case QpStatus::NotPositiveDefinite: return "not positive definite";
     case QpStatus::InvalidInput: return "invalid input";
   }
   return "unknown";
 }
+
+/// The solve's x is the verified minimiser.
+constexpr bool succeeded(QpStatus status) { return status == QpStatus::Optimal; }
+
+/// Outcome of a set-up call of the solver (setHessian, setWarmStart,
+/// multiplyByHessianInverse).
+enum class QpSetupStatus {
+  Success,              ///< done
+  InvalidInput,         ///< wrong sizes, NaN/Inf, an asymmetric H, or no Hessian yet
+  NotPositiveDefinite,  ///< H is not positive definite, or cond₁(H) > settings.max_condition
+};
+
+constexpr const char* toString(QpSetupStatus status) {
+  switch (status) {
+    case QpSetupStatus::Success: return "success";
+    case QpSetupStatus::InvalidInput: return "invalid input";
+    case QpSetupStatus::NotPositiveDefinite: return "not positive definite";
+  }
+  return "unknown";
+}
+
+constexpr bool succeeded(QpSetupStatus status) { return status == QpSetupStatus::Success; }
 
 /// Which side of a constraint is active. Constraints are numbered bounds first
 /// (0 … n−1, one per variable), then general rows (n … n+m−1).

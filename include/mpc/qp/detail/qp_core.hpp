@@ -53,7 +53,7 @@ class QpCore {
   }
 
   template <typename DerivedH>
-  QpStatus setHessian(const Eigen::MatrixBase<DerivedH>& hessian);
+  QpSetupStatus setHessian(const Eigen::MatrixBase<DerivedH>& hessian);
 
   /// Solves with the problem data already copied into the workspace (f, lb,
   /// ub, lA, uA: loadVectors) and the rows read through `rows`;
@@ -252,10 +252,10 @@ QpCore<Scalar>::QpCore(QpState<Scalar>& state, const QpSettings<Scalar>& setting
 
 template <typename Scalar>
 template <typename DerivedH>
-QpStatus QpCore<Scalar>::setHessian(const Eigen::MatrixBase<DerivedH>& hessian) {
+QpSetupStatus QpCore<Scalar>::setHessian(const Eigen::MatrixBase<DerivedH>& hessian) {
   state_.hessian_ready = false;
   state_.largest_block = 0;
-  if (hessian.rows() != n_ || hessian.cols() != n_) return QpStatus::InvalidInput;
+  if (hessian.rows() != n_ || hessian.cols() != n_) return QpSetupStatus::InvalidInput;
   // Entries are read where they are (a nullary expression costs no storage);
   // the lower triangle is the matrix, the upper one only checks symmetry.
   const Eigen::internal::evaluator<DerivedH> given(hessian.derived());
@@ -263,17 +263,17 @@ QpStatus QpCore<Scalar>::setHessian(const Eigen::MatrixBase<DerivedH>& hessian) 
   for (int j = 0; j < n_; ++j) {
     for (int i = 0; i < n_; ++i) {
       const Scalar v = given.coeff(i, j);
-      if (!std::isfinite(v)) return QpStatus::InvalidInput;
+      if (!std::isfinite(v)) return QpSetupStatus::InvalidInput;
       scale = std::max(scale, std::abs(v));
     }
   }
   const Scalar allowed = std::sqrt(std::numeric_limits<Scalar>::epsilon()) * scale;
   for (int j = 0; j < n_; ++j) {
     for (int i = j + 1; i < n_; ++i) {
-      if (std::abs(given.coeff(i, j) - given.coeff(j, i)) > allowed) return QpStatus::InvalidInput;
+      if (std::abs(given.coeff(i, j) - given.coeff(j, i)) > allowed) return QpSetupStatus::InvalidInput;
     }
   }
-  if (!(scale > Scalar(0))) return QpStatus::NotPositiveDefinite;
+  if (!(scale > Scalar(0))) return QpSetupStatus::NotPositiveDefinite;
   const auto h = [&given](int i, int j) { return i >= j ? given.coeff(i, j) : given.coeff(j, i); };
   findBlocks(h);
   findTwins(h);
@@ -284,7 +284,7 @@ QpStatus QpCore<Scalar>::setHessian(const Eigen::MatrixBase<DerivedH>& hessian) 
     if (!has_earlier_twin_[b]) dense += static_cast<long>(size) * size;
   }
   // The owner gives a layout with larger blocks and calls again.
-  if (state_.largest_block > layoutOf(state_).block) return QpStatus::InvalidInput;
+  if (state_.largest_block > layoutOf(state_).block) return QpSetupStatus::InvalidInput;
   // The distinct blocks dense when they fit: then Hx runs the same kernel
   // as H⁻¹v (the planner's three equal axis blocks take a ninth of n²).
   state_.hessian_in_blocks = dense <= layoutOf(state_).hessianCapacity();
@@ -318,12 +318,12 @@ QpStatus QpCore<Scalar>::setHessian(const Eigen::MatrixBase<DerivedH>& hessian) 
   Scalar norm_hinv = Scalar(0);
   for (int b = 0; b < state_.num_blocks; ++b) {
     if (!has_earlier_twin_[b] && !invertBlock(b, norm_h, norm_hinv)) {
-      return QpStatus::NotPositiveDefinite;
+      return QpSetupStatus::NotPositiveDefinite;
     }
   }
-  if (!(norm_h * norm_hinv <= settings_.max_condition)) return QpStatus::NotPositiveDefinite;
+  if (!(norm_h * norm_hinv <= settings_.max_condition)) return QpSetupStatus::NotPositiveDefinite;
   state_.hessian_ready = true;
-  return QpStatus::Optimal;
+  return QpSetupStatus::Success;
 }
 
 // H⁻¹ of block b in its own storage, in place: L (Cholesky), then L⁻¹, then

@@ -28,9 +28,9 @@ QpSolver<Scalar, NumVars, MaxRows, MaxBlock>::QpSolver(int num_vars, int max_row
 
 template <typename Scalar, int NumVars, int MaxRows, int MaxBlock>
 template <typename DerivedH>
-QpStatus QpSolver<Scalar, NumVars, MaxRows, MaxBlock>::setHessian(
+QpSetupStatus QpSolver<Scalar, NumVars, MaxRows, MaxBlock>::setHessian(
     const Eigen::MatrixBase<DerivedH>& hessian) {
-  const QpStatus status = core().setHessian(hessian);
+  const QpSetupStatus status = core().setHessian(hessian);
   if (state_.largest_block <= maxBlock()) return status;
   // A block beyond the workspace's: move to one for any H (set-up, once).
   grown_.emplace(detail::QpLayout(numVars(), maxRows(), numVars()).size());
@@ -109,28 +109,28 @@ QpStatus QpSolver<Scalar, NumVars, MaxRows, MaxBlock>::solveWithDirections(
 
 template <typename Scalar, int NumVars, int MaxRows, int MaxBlock>
 template <typename DerivedS>
-QpStatus QpSolver<Scalar, NumVars, MaxRows, MaxBlock>::setWarmStart(const Eigen::MatrixBase<DerivedS>& active) {
-  if (active.size() != numVars() + maxRows()) return QpStatus::InvalidInput;
+QpSetupStatus QpSolver<Scalar, NumVars, MaxRows, MaxBlock>::setWarmStart(const Eigen::MatrixBase<DerivedS>& active) {
+  if (active.size() != numVars() + maxRows()) return QpSetupStatus::InvalidInput;
   signed char* warm = signData() + layout().warmSigns();
   for (Eigen::Index c = 0; c < active.size(); ++c) warm[c] = static_cast<signed char>(active(c));
   state_.warm_pending = true;
-  return QpStatus::Optimal;
+  return QpSetupStatus::Success;
 }
 
 template <typename Scalar, int NumVars, int MaxRows, int MaxBlock>
 template <typename DerivedV, typename DerivedOut>
-QpStatus QpSolver<Scalar, NumVars, MaxRows, MaxBlock>::multiplyByHessianInverse(
+QpSetupStatus QpSolver<Scalar, NumVars, MaxRows, MaxBlock>::multiplyByHessianInverse(
     const Eigen::MatrixBase<DerivedV>& v, const Eigen::MatrixBase<DerivedOut>& out_) {
   auto& out = const_cast<Eigen::MatrixBase<DerivedOut>&>(out_);  // Eigen's idiom for blocks
   if (!state_.hessian_ready || v.size() != numVars() || out.size() != numVars()) {
-    return QpStatus::InvalidInput;
+    return QpSetupStatus::InvalidInput;
   }
   Scalar* in = scalarData() + layout().vector(detail::kScratchA);
   Scalar* result = scalarData() + layout().vector(detail::kScratchB);
   for (int i = 0; i < numVars(); ++i) in[i] = v(i);
   core().multiplyByInverse(in, result);
   for (int i = 0; i < numVars(); ++i) out(i) = result[i];
-  return QpStatus::Optimal;
+  return QpSetupStatus::Success;
 }
 
 }  // namespace mpc
