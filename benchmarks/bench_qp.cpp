@@ -31,7 +31,7 @@ enum class Feed {
             ///< same sphere one sample later last step, and H⁻¹aᵀ supplied
 };
 
-// The planner's warm start for the next step (planner_impl.hpp, solveHard):
+// The planner's warm start for the next step (detail/planner_step.hpp, setWarmStart):
 // bounds move one stage forward (the last stage repeats); with Feed::Planner a
 // row takes the side that the row of the same sphere and absolute time had.
 template <int n, typename Last, typename ActiveSet>

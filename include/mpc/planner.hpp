@@ -195,7 +195,6 @@ class Planner {
   void usePreviousPlan();
   void brake(const StateVector& state);
   void finishStep(const StateVector& x0);
-  InputVector clampInput(const InputVector& u) const;
 
   Config config_;
   ConfigIssue config_issue_ = ConfigIssue::None;
@@ -253,4 +252,6 @@ class Planner {
 
 }  // namespace mpc
 
-#include <mpc/detail/planner_impl.hpp>
+#include <mpc/detail/planner_rows.hpp>
+#include <mpc/detail/planner_setup.hpp>
+#include <mpc/detail/planner_step.hpp>

@@ -1,0 +1,291 @@
+// Planner obstacle rows (member definitions, included at the end of
+// <mpc/planner.hpp>): linearisation points, the rows of eq. 12–15 and the
+// refinements' rows, and the plan's clearance (continuous or at samples).
+#pragma once
+
+#include <mpc/planner.hpp>
+#include <mpc/detail/receding_horizon.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace mpc {
+
+namespace detail {
+
+/// How far inside a sphere a sample may be and still count as on its
+/// surface, per metre of radius: rows are exact tangent planes, so a
+/// constrained sample misses r only by the QP's tolerance (1e-9 relative in
+/// double, 1e-4 in float) carried through the rollout.
+template <typename Scalar>
+constexpr Scalar surfaceTolerancePerMetre() {
+  return byPrecision<Scalar>(1e-7, 1e-3);
+}
+
+}  // namespace detail
+
+// The point at which each current sample's row is linearised: the previous
+// plan at the same absolute time (ŷ[i|k] ↔ ŷ[i+1|k−1] when called h apart);
+// beyond the previous horizon, its last state extrapolated at constant
+// velocity; before any plan, the unforced prediction C A^i x̄₀.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+void Planner<N, Scalar, MaxObstacles, MaxRows>::linearisationPoints(const StateVector& x0) {
+  const Scalar h = config_.sampling_time;
+  for (int i = 1; i <= N; ++i) {
+    if (!has_plan_) {
+      points_.col(i - 1) = x0.template head<3>() + Scalar(i) * h * x0.template tail<3>();
+    } else {
+      points_.col(i - 1) = planAt(elapsed_stages_ + i, elapsed_fraction_).template head<3>();
+    }
+  }
+}
+
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+Position<Scalar> Planner<N, Scalar, MaxObstacles, MaxRows>::centreAt(int obstacle,
+                                                                     int sample) const {
+  const auto& ob = obstacles_[static_cast<std::size_t>(obstacle)];
+  const Scalar since = ob.time ? now_ - *ob.time : Scalar(0);
+  return ob.centre + (since + Scalar(sample) * config_.sampling_time) * ob.velocity;
+}
+
+// For one obstacle (−1: the largest), scaled by its radius of at least 1 m.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+Scalar Planner<N, Scalar, MaxObstacles, MaxRows>::surfaceTolerance(int obstacle) const {
+  Scalar radius = Scalar(1);
+  if (obstacle >= 0) {
+    radius = std::max(radius, obstacles_[static_cast<std::size_t>(obstacle)].radius);
+  } else {
+    for (int o = 0; o < num_obstacles_; ++o) {
+      radius = std::max(radius, obstacles_[static_cast<std::size_t>(o)].radius);
+    }
+  }
+  return detail::surfaceTolerancePerMetre<Scalar>() * radius;
+}
+
+// The radius a row of this obstacle enforces for a sample whose steps have
+// chords up to `chord` long: r, or with continuous clearance the inflated R.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+Scalar Planner<N, Scalar, MaxObstacles, MaxRows>::rowRadius(int obstacle, Scalar chord) const {
+  const Scalar radius = obstacles_[static_cast<std::size_t>(obstacle)].radius;
+  return config_.continuous_clearance ? inflatedRadius(radius, deviation_, chord) : radius;
+}
+
+// The longer of the two chords next to sample i of a trajectory (position(j):
+// its sample j, 0 the start), relative to the obstacle's motion.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+template <typename Positions>
+Scalar Planner<N, Scalar, MaxObstacles, MaxRows>::neighbourChord(int obstacle, int sample,
+                                                                 const Positions& position) const {
+  const Position<Scalar> drift =
+      config_.sampling_time * obstacles_[static_cast<std::size_t>(obstacle)].velocity;
+  Scalar chord = detail::safeNorm(position(sample) - position(sample - 1) - drift);
+  if (sample < N) {
+    chord = std::max(chord, detail::safeNorm(position(sample + 1) - position(sample) - drift));
+  }
+  return chord;
+}
+
+// Where to linearise the row of a sample the plan puts too close: the point
+// of its two chords (relative to the moving centre) nearest the centre, at the
+// sample's time. A pass through a sphere then gets rows that all push the
+// same way, sideways, where its own samples' offsets would push the samples
+// before the centre back and those after it forward (often infeasible).
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+template <typename Positions>
+Position<Scalar> Planner<N, Scalar, MaxObstacles, MaxRows>::passPoint(
+    int obstacle, int sample, const Positions& position) const {
+  const auto relative = [&](int j) -> Position<Scalar> {
+    return position(j) - centreAt(obstacle, j);
+  };
+  Position<Scalar> nearest = detail::closestToOrigin(relative(sample - 1), relative(sample));
+  if (sample < N) {
+    const Position<Scalar> after = detail::closestToOrigin(relative(sample), relative(sample + 1));
+    if (detail::safeNorm(after) < detail::safeNorm(nearest)) nearest = after;
+  }
+  return centreAt(obstacle, sample) + nearest;
+}
+
+// Lower bound on the plan's distance to the obstacle over the step that ends
+// at sample i, minus its radius (NaN, from overflow, counts as −∞).
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+Scalar Planner<N, Scalar, MaxObstacles, MaxRows>::segmentClearance(int obstacle, int sample,
+                                                                   const StateVector& x0) const {
+  const Position<Scalar> start =
+      sample == 1 ? Position<Scalar>(x0.template head<3>())
+                  : Position<Scalar>(result_.predicted_states.col(sample - 2).template head<3>());
+  const Position<Scalar> end = result_.predicted_states.col(sample - 1).template head<3>();
+  const Scalar deviation = chordDeviation(
+      detail::safeNorm(inputs_.template segment<input_size>(input_size * (sample - 1))),
+      config_.sampling_time);
+  const Scalar bound = pathClearanceBound<Scalar>(start - centreAt(obstacle, sample - 1),
+                                                  end - centreAt(obstacle, sample), deviation);
+  const Scalar clearance = bound - obstacles_[static_cast<std::size_t>(obstacle)].radius;
+  return clearance == clearance ? clearance : -std::numeric_limits<Scalar>::infinity();
+}
+
+// Appends the row nᵀ(ŷ[i|k] − Oᵢ) ≥ R with ŷ[i|k] = C A^i x̄₀ + Φᵢ Û (eq. 14;
+// R = r, or rowRadius): a = nᵀΦᵢ, entry φ_{i−1−j}·n at input j < i, and
+// lA = R + nᵀ(Oᵢ − C A^i x̄₀); its direction H⁻¹aᵀ from the stored H⁻¹Φᵀ.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+bool Planner<N, Scalar, MaxObstacles, MaxRows>::addRow(int obstacle, int sample,
+                                                       const Position<Scalar>& point,
+                                                       Scalar radius, const StateVector& x0) {
+  if (result_.num_rows >= max_rows) {
+    row_overflow_ = true;
+    return false;
+  }
+  const int k = result_.num_rows;
+  const Position<Scalar> centre = centreAt(obstacle, sample);
+  // No direction at the centre: push away along the fed position's offset.
+  const Position<Scalar> fallback = x0.template head<3>() - centre;
+  Position<Scalar> normal;
+  tangentNormal(point, centre, fallback, normal);
+  rows_t_(slack, k) = Scalar(0);
+  row_lower_(k) = detail::obstacleRow(phi_, sample, normal, centre, radius, x0,
+                                      config_.sampling_time, rows_t_.col(k).head(num_inputs));
+  if (full_) {
+    hard_directions_.col(k).head(num_inputs).noalias() =
+        full_->hinv_phi_t.middleCols(input_size * (sample - 1), input_size) * normal;
+  } else {
+    for (int j = 0; j < N; ++j) {
+      for (int a = 0; a < input_size; ++a) {
+        hard_directions_(input_size * j + a, k) =
+            normal(a) * axis_hinv_phi_t_(j, a * N + sample - 1);
+      }
+    }
+  }
+  result_.rows[static_cast<std::size_t>(k)] = ObstacleRowInfo{obstacle, sample};
+  ++result_.num_rows;
+  return true;
+}
+
+// Rows from the previous plan (eq. 12): a sample within radius + margin of a
+// centre gets one; the first-collision policy keeps only each sphere's
+// earliest. Sample by sample, so that when the capacity runs out the rows
+// kept are the earliest samples', whichever sphere they belong to.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+void Planner<N, Scalar, MaxObstacles, MaxRows>::collectRows(const StateVector& x0) {
+  if (!has_plan_ && !config_.rows_at_first_step) return;
+  const int last = has_plan_ && !config_.extrapolate_last_sample ? N - 1 : N;
+  const auto position = [&](int j) -> Position<Scalar> {
+    return j == 0 ? Position<Scalar>(x0.template head<3>()) : Position<Scalar>(points_.col(j - 1));
+  };
+  // The longest step of the trajectory bounds every chord (plus an
+  // obstacle's drift): far samples are ruled out before R is computed.
+  Scalar longest = Scalar(0);
+  if (config_.continuous_clearance) {
+    for (int i = 1; i <= N; ++i) {
+      longest = std::max(longest, detail::safeNorm(position(i) - position(i - 1)));
+    }
+  }
+  std::array<Scalar, static_cast<std::size_t>(MaxObstacles)> reach{};
+  for (int o = 0; o < num_obstacles_; ++o) {
+    const auto& ob = obstacles_[static_cast<std::size_t>(o)];
+    reach[static_cast<std::size_t>(o)] =
+        longest + detail::safeNorm(Position<Scalar>(config_.sampling_time * ob.velocity));
+  }
+  std::array<bool, static_cast<std::size_t>(MaxObstacles)> has_row{};
+  for (int i = 1; i <= last; ++i) {
+    const Position<Scalar> point = points_.col(i - 1);
+    for (int o = 0; o < num_obstacles_; ++o) {
+      if (config_.row_policy == ObstacleRowPolicy::FirstCollision &&
+          has_row[static_cast<std::size_t>(o)]) {
+        continue;
+      }
+      const auto& ob = obstacles_[static_cast<std::size_t>(o)];
+      const Scalar distance = detail::safeNorm(point - centreAt(o, i));
+      if (!(distance < ob.radius + deviation_ + reach[static_cast<std::size_t>(o)] / Scalar(2) +
+                           config_.activation_margin)) {
+        continue;  // beyond R + margin for any chord (R ≤ r + deviation + chord/2)
+      }
+      const Scalar radius = rowRadius(o, neighbourChord(o, i, position));
+      if (distance >= radius + config_.activation_margin) continue;
+      if (addRow(o, i, point, radius, x0)) has_row[static_cast<std::size_t>(o)] = true;
+    }
+  }
+}
+
+// Rows for the current plan where it enters a sphere, linearised there,
+// earliest first: at each sample inside; with continuous clearance, for each
+// step whose path may enter, at those of its samples closer than the radius
+// their rows enforce (one of them is, or the chord bound would hold; sample
+// 0, the start, is fixed). Returns how many were added.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+int Planner<N, Scalar, MaxObstacles, MaxRows>::addRowsForIntrusions(const StateVector& x0) {
+  const auto position = [&](int j) -> Position<Scalar> {
+    return j == 0 ? Position<Scalar>(x0.template head<3>())
+                  : Position<Scalar>(result_.predicted_states.col(j - 1).template head<3>());
+  };
+  std::array<int, static_cast<std::size_t>(MaxObstacles)> last_row{};  // sample; 0: none
+  int added = 0;
+  for (int i = 1; i <= N; ++i) {
+    for (int o = 0; o < num_obstacles_; ++o) {
+      const Scalar tolerance = surfaceTolerance(o);
+      const bool enters =
+          config_.continuous_clearance
+              ? segmentClearance(o, i, x0) < -tolerance
+              : obstacles_[static_cast<std::size_t>(o)].radius -
+                        detail::safeNorm(position(i) - centreAt(o, i)) > tolerance;
+      if (!enters) continue;
+      const int first = config_.continuous_clearance ? std::max(i - 1, 1) : i;
+      for (int j = std::max(first, last_row[static_cast<std::size_t>(o)] + 1); j <= i; ++j) {
+        const Scalar radius = rowRadius(o, neighbourChord(o, j, position));
+        if (config_.continuous_clearance &&
+            detail::safeNorm(position(j) - centreAt(o, j)) >= radius) {
+          continue;
+        }
+        const Position<Scalar> point =
+            config_.continuous_clearance ? passPoint(o, j, position) : position(j);
+        if (!addRow(o, j, point, radius, x0)) return added;
+        last_row[static_cast<std::size_t>(o)] = j;
+        ++added;
+      }
+    }
+  }
+  return added;
+}
+
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+Scalar Planner<N, Scalar, MaxObstacles, MaxRows>::clearance(const StateVector& x0) const {
+  // Per step of the plan, with continuous clearance: half its chord plus its
+  // chord deviation, the most by which the path can come closer than the
+  // nearer sample (the chord's nearest point is within half its length of an
+  // end). Steps whose samples are far enough then need no exact bound.
+  std::array<Scalar, static_cast<std::size_t>(N)> slack{};
+  if (config_.continuous_clearance) {
+    Position<Scalar> from = x0.template head<3>();
+    for (int i = 1; i <= N; ++i) {
+      const Position<Scalar> to = result_.predicted_states.col(i - 1).template head<3>();
+      slack[static_cast<std::size_t>(i - 1)] =
+          detail::safeNorm(to - from) / Scalar(2) +
+          chordDeviation(
+              detail::safeNorm(inputs_.template segment<input_size>(input_size * (i - 1))),
+              config_.sampling_time);
+      from = to;
+    }
+  }
+  Scalar least = std::numeric_limits<Scalar>::infinity();
+  for (int o = 0; o < num_obstacles_; ++o) {
+    const auto& ob = obstacles_[static_cast<std::size_t>(o)];
+    const Scalar drift =
+        detail::safeNorm(Position<Scalar>(config_.sampling_time * ob.velocity)) / Scalar(2);
+    Scalar from_distance = detail::safeNorm(x0.template head<3>() - centreAt(o, 0));
+    for (int i = 1; i <= N; ++i) {
+      const Scalar to_distance =
+          detail::safeNorm(result_.predicted_states.col(i - 1).template head<3>() - centreAt(o, i));
+      Scalar d = to_distance - ob.radius;
+      if (config_.continuous_clearance) {
+        d = std::min(from_distance, to_distance) - slack[static_cast<std::size_t>(i - 1)] - drift -
+            ob.radius;
+        if (!(d >= least)) d = segmentClearance(o, i, x0);  // else no lower than least
+      }
+      if (d != d) d = -std::numeric_limits<Scalar>::infinity();
+      least = std::min(least, d);
+      from_distance = to_distance;
+    }
+  }
+  return least;
+}
+
+}  // namespace mpc

@@ -1,0 +1,385 @@
+// Planner step (member definitions, included at the end of <mpc/planner.hpp>):
+// the clock, the refusals, APS, the hard/soft/dropped solves of eq. 19 with
+// their refinements, the fallbacks, and what the next step keeps.
+#pragma once
+
+#include <mpc/planner.hpp>
+#include <mpc/detail/receding_horizon.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace mpc {
+
+// The step's time against the last step's: elapsed whole stages and the
+// rest. A multiple of h within the rounding of the two times counts as
+// exact, so calls h apart read the previous plan at its samples. False, and
+// nothing changed, for a time that is not finite or not later.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+bool Planner<N, Scalar, MaxObstacles, MaxRows>::advanceClock(Scalar time) {
+  if (!std::isfinite(time)) return false;
+  if (has_time_) {
+    const Scalar elapsed = time - plan_time_;
+    if (!(elapsed > Scalar(0))) return false;
+    const Scalar h = config_.sampling_time;
+    const Scalar ratio = elapsed / h;
+    if (!(ratio <= Scalar(N))) {  // beyond the previous horizon: nothing left to read
+      has_plan_ = false;
+      smoother_.reset();
+      elapsed_stages_ = N;
+      elapsed_fraction_ = Scalar(0);
+    } else {
+      const Scalar nearest = std::round(ratio);
+      const Scalar rounding = Scalar(4) * std::numeric_limits<Scalar>::epsilon() *
+                              std::max(std::abs(time), h) / h;
+      const bool whole = std::abs(ratio - nearest) <= rounding;
+      const Scalar stages = whole ? nearest : std::floor(ratio);
+      elapsed_stages_ = static_cast<int>(stages);
+      elapsed_fraction_ = whole ? Scalar(0) : std::max(Scalar(0), elapsed - stages * h);
+    }
+  }
+  now_ = time;
+  has_time_ = true;
+  for (int o = 0; o < num_obstacles_; ++o) {
+    auto& ob = obstacles_[static_cast<std::size_t>(o)];
+    if (!ob.time) ob.time = now_;
+  }
+  return true;
+}
+
+// The previous plan's state `stages`·h + `fraction` after its start: its own
+// samples, the model between them under the planned input, and beyond its
+// last sample that sample moved at constant velocity.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+typename Planner<N, Scalar, MaxObstacles, MaxRows>::StateVector
+Planner<N, Scalar, MaxObstacles, MaxRows>::planAt(int stages, Scalar fraction) const {
+  const Scalar h = config_.sampling_time;
+  if (stages >= N) {
+    StateVector x = plan_states_.col(N - 1);
+    x.template head<3>() += (Scalar(stages - N) * h + fraction) * x.template tail<3>();
+    return x;
+  }
+  const StateVector x = stages == 0 ? plan_start_ : StateVector(plan_states_.col(stages - 1));
+  if (!(fraction > Scalar(0))) return x;
+  return stepModel<Scalar>(x, plan_inputs_.template segment<input_size>(input_size * stages),
+                           fraction);
+}
+
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+template <typename DerivedRef>
+PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::step(
+    Scalar time, const StateVector& measured, const Eigen::MatrixBase<DerivedRef>& reference) {
+  result_.fallback = Fallback::None;
+  result_.hard_qp = QpStatus::NotRun;
+  result_.soft_qp = QpStatus::NotRun;
+  result_.num_rows = 0;
+  result_.qp_solves = 0;
+  result_.active_set_changes = 0;
+  result_.qp = QpInfo<Scalar>{};
+  row_overflow_ = false;
+  plan_clearance_.reset();
+  remaining_ = budget_;
+
+  // Refused inputs: brake from the best state we have, never plan from NaN.
+  PlannerStatus refused = PlannerStatus::Success;
+  if (config_issue_ != ConfigIssue::None) {
+    refused = PlannerStatus::InvalidConfig;
+  } else if (!advanceClock(time)) {
+    refused = PlannerStatus::InvalidTime;
+  } else if (!measured.allFinite()) {
+    refused = PlannerStatus::InvalidState;
+  } else if (!loadReference(reference)) {
+    refused = PlannerStatus::InvalidReference;
+  }
+
+  // Near a sphere: within the activation distance, or one step's travel of it.
+  bool inside = false;
+  bool near = false;
+  if (refused == PlannerStatus::Success) {
+    const Scalar reach = config_.activation_margin +
+                         detail::safeNorm(measured.template tail<3>()) * config_.sampling_time;
+    for (int o = 0; o < num_obstacles_; ++o) {
+      const auto& ob = obstacles_[static_cast<std::size_t>(o)];
+      const Scalar distance = detail::safeNorm(measured.template head<3>() - centreAt(o, 0));
+      inside = inside || distance < ob.radius - surfaceTolerance(o);
+      near = near || distance < ob.radius + reach;
+    }
+    // APS (eq. 20–21) picks the state to plan from, comparing with the
+    // previous plan at this time; near a sphere, the truth.
+    if (has_plan_) smoother_.remember(planAt(elapsed_stages_, elapsed_fraction_));
+    result_.smoothing = smoother_.select(measured, near && config_.aps_measured_near_obstacles);
+    // A finite but huge state or reference can overflow f, or the state
+    // the plan's roll-out: refuse it too, blaming whichever is larger.
+    const StateVector& fed = result_.smoothing.fed_state;
+    const Position<Scalar> reach_end =
+        fed.template head<3>() + (Scalar(N) * config_.sampling_time) * fed.template tail<3>();
+    if (!reach_end.allFinite()) {
+      refused = PlannerStatus::InvalidState;
+    } else if (!fillGradient(fed)) {
+      refused = reference_.cwiseAbs().maxCoeff() >= measured.cwiseAbs().maxCoeff()
+                    ? PlannerStatus::InvalidReference
+                    : PlannerStatus::InvalidState;
+    }
+  }
+  if (refused != PlannerStatus::Success) {
+    StateVector substitute = measured;
+    if (!substitute.allFinite()) {
+      substitute = has_plan_ ? StateVector(plan_states_.col(0)) : StateVector::Zero();
+    }
+    result_.smoothing = SmoothingDecision<Scalar>{};
+    result_.smoothing.fed_state = substitute;
+    brake(substitute);
+    result_.status = refused;
+    if (refused != PlannerStatus::InvalidConfig && refused != PlannerStatus::InvalidTime) {
+      finishStep(substitute);
+    } else {
+      // No model to roll out with, or no time to plan at: the braking command alone.
+      result_.command = inputs_.template head<3>();
+      for (int i = 0; i < N; ++i) result_.planned_inputs.col(i) = result_.command;
+      for (int i = 0; i < N; ++i) result_.predicted_states.col(i) = substitute;
+    }
+    return refused;
+  }
+
+  const StateVector x0 = result_.smoothing.fed_state;
+  linearisationPoints(x0);
+  collectRows(x0);
+
+  // The hard QP, unless the vehicle is already inside: then, or when the
+  // rows make the hard QP infeasible, the soft one. Then rows for samples
+  // that the plan still puts inside a sphere (exact distance), each solved
+  // again from the last active set, within max_refinements.
+  PlannerStatus status = PlannerStatus::Success;
+  bool soft = inside && config_.infeasible_rows == InfeasibleRows::Soften;
+  rows_dropped_ = false;
+  const auto solveStep = [&](bool warm) {
+    QpStatus qp = solve(soft, warm);
+    if (!soft && qp == QpStatus::Infeasible && result_.num_rows > 0) {
+      if (config_.infeasible_rows == InfeasibleRows::Drop) {
+        rows_dropped_ = true;
+      } else {
+        soft = true;
+      }
+      qp = solve(soft, false);
+    }
+    return qp;
+  };
+  QpStatus qp = solveStep(has_plan_);
+  for (int refinement = 0; qp == QpStatus::Optimal && num_obstacles_ > 0 && !rows_dropped_;
+       ++refinement) {
+    rollOut(x0, inputs_);
+    plan_clearance_ = clearance(x0);
+    if (*plan_clearance_ >= -surfaceTolerance(-1)) break;
+    if (refinement == config_.max_refinements) {
+      if (!soft) status = PlannerStatus::RefinementBudgetExhausted;
+      break;
+    }
+    if (addRowsForIntrusions(x0) == 0) {  // full, or only the fixed start is too close
+      if (!soft) {
+        status = row_overflow_ ? PlannerStatus::RowCapacityExceeded
+                               : PlannerStatus::RefinementBudgetExhausted;
+      }
+      break;
+    }
+    plan_clearance_.reset();
+    qp = solveStep(true);
+  }
+  if (qp == QpStatus::Optimal) {
+    plan_reuses_ = 0;
+    if (rows_dropped_) {
+      result_.fallback = Fallback::DroppedRows;
+      status = PlannerStatus::ObstacleRowsDropped;
+    } else if (soft) {
+      result_.fallback = Fallback::SoftRows;
+      status = inside ? PlannerStatus::InsideObstacle : PlannerStatus::ObstaclesSoftened;
+    }
+  } else {
+    plan_clearance_.reset();
+    const bool budget = qp == QpStatus::IterationLimit && remaining_ <= 0;
+    if (has_plan_ && plan_reuses_ < config_.max_plan_reuse) {
+      usePreviousPlan();
+      ++plan_reuses_;
+      status = budget ? PlannerStatus::BudgetExhausted : PlannerStatus::PreviousPlanUsed;
+    } else {
+      brake(x0);
+      plan_reuses_ = 0;  // the braking plan is fresh
+      status = budget ? PlannerStatus::BudgetExhausted : PlannerStatus::Braking;
+    }
+  }
+  if (status == PlannerStatus::Success && row_overflow_) status = PlannerStatus::RowCapacityExceeded;
+  result_.status = status;
+  finishStep(x0);
+  return status;
+}
+
+// Element-wise copy: compiles for any shape (3×N, 3N×1, fixed or dynamic);
+// the shape is checked at run time.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+template <typename DerivedRef>
+bool Planner<N, Scalar, MaxObstacles, MaxRows>::loadReference(
+    const Eigen::MatrixBase<DerivedRef>& ref) {
+  if (ref.rows() == position_size && ref.cols() == N) {
+    for (int j = 0; j < N; ++j) {
+      for (int a = 0; a < position_size; ++a) reference_(position_size * j + a) = ref(a, j);
+    }
+  } else if (ref.rows() == position_size * N && ref.cols() == 1) {
+    for (int i = 0; i < position_size * N; ++i) reference_(i) = ref(i, 0);
+  } else {
+    return false;
+  }
+  return detail::allFinite(reference_);
+}
+
+// f = F_x x̄₀ + F_r Y_d + F_u u_prev (eq. 11 differentiated; see cost.hpp).
+// Per axis: f_j = 2q Σ_{i ≥ j} φ_{i−j} (p + (i+1)h v − y_i), less 2s·u_prev at
+// j = 0. False when it overflows.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+bool Planner<N, Scalar, MaxObstacles, MaxRows>::fillGradient(const StateVector& x0) {
+  if (full_) {
+    gradient_.head(num_inputs).noalias() = full_->from_state * x0;
+    gradient_.head(num_inputs).noalias() += full_->from_reference * reference_;
+    gradient_.head(num_inputs).noalias() += full_->from_previous_input * previous_input_;
+  } else {
+    const Scalar h = config_.sampling_time;
+    Eigen::Matrix<Scalar, N, 1> error;  // free response minus reference, one axis
+    for (int a = 0; a < input_size; ++a) {
+      for (int i = 0; i < N; ++i) {
+        error(i) = x0(a) + Scalar(i + 1) * h * x0(3 + a) - reference_(position_size * i + a);
+      }
+      const Scalar weight = Scalar(2) * config_.tracking_weight(a);
+      for (int j = 0; j < N; ++j) {
+        gradient_(input_size * j + a) = weight * phi_.head(N - j).dot(error.tail(N - j));
+      }
+      gradient_(a) -= Scalar(2) * config_.input_change_weight(a) * previous_input_(a);
+    }
+  }
+  gradient_(slack) = Scalar(0);
+  return detail::allFinite(gradient_);
+}
+
+// x̂ᵢ₊₁ = A x̂ᵢ + B ûᵢ from x̄₀: the plan's states, O(N) rather than B'Û.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+void Planner<N, Scalar, MaxObstacles, MaxRows>::rollOut(const StateVector& x0,
+                                                        const QpVector& inputs) {
+  StateVector x = x0;
+  for (int i = 0; i < N; ++i) {
+    x = stepModel<Scalar>(x, inputs.template segment<3>(3 * i), config_.sampling_time);
+    result_.predicted_states.col(i) = x;
+  }
+}
+
+// The step QP (eq. 19) over (Û, s). Hard: s has no price and no part in
+// the rows, so s = 0. Soft: min ½ÛᵀHÛ + fᵀÛ + ½ w s² + ρ s with every row
+// relaxed to aÛ + s ≥ lA; with ρ above the rows' multipliers the penalty is
+// exact, so a feasible hard QP gives s = 0 and the same Û. H is
+// blockdiag(H, w), so the directions are (H⁻¹aᵀ, 1/w). Each solve may use
+// what is left of the step's budget.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+QpStatus Planner<N, Scalar, MaxObstacles, MaxRows>::solve(bool soft, bool warm) {
+  const int m = rows_dropped_ ? 0 : result_.num_rows;
+  gradient_(slack) = soft ? config_.slack_penalty : Scalar(0);
+  rows_t_.row(slack).head(m).setConstant(soft ? Scalar(1) : Scalar(0));
+  hard_directions_.row(slack).head(m).setConstant(soft ? Scalar(1) / config_.slack_weight
+                                                       : Scalar(0));
+  QpStatus status = QpStatus::IterationLimit;
+  if (remaining_ > 0) {
+    if (warm) setWarmStart(result_.qp_solves > 0);
+    qp_.settings = config_.qp;
+    if (qp_.settings.max_iterations == 0 || qp_.settings.max_iterations > remaining_) {
+      qp_.settings.max_iterations = remaining_;
+    }
+    status = qp_.solveWithDirections(gradient_, lower_, upper_, rows_t_.leftCols(m).transpose(),
+                                     row_lower_.head(m), row_upper_.head(m),
+                                     hard_directions_.leftCols(m));
+    remaining_ -= qp_.info().iterations;
+    result_.active_set_changes += qp_.info().iterations;
+    ++result_.qp_solves;
+    result_.qp = qp_.info();
+  }
+  (soft ? result_.soft_qp : result_.hard_qp) = status;
+  if (status == QpStatus::Optimal) inputs_ = qp_.solution();
+  return status;
+}
+
+// A refinement keeps the rows' sides so far, new rows start active. A new
+// step moves the bounds one stage forward (the receding horizon; the last
+// stage repeats) and gives a row the side its predecessor at the same
+// absolute time had.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+void Planner<N, Scalar, MaxObstacles, MaxRows>::setWarmStart(bool same_step) {
+  const auto& last = qp_.activeSet();
+  const int m = result_.num_rows;
+  if (same_step) {
+    warm_.head(qp_vars) = last.head(qp_vars);
+    for (int k = 0; k < max_rows; ++k) {
+      const bool known = k < qp_.numRows();
+      warm_(qp_vars + k) = k >= m ? static_cast<signed char>(0)
+                           : known ? last(qp_vars + k)
+                                   : static_cast<signed char>(QpSide::Lower);
+    }
+  } else {
+    detail::shiftStages<input_size>(last, elapsed_stages_, N, warm_);
+    warm_(slack) = 0;
+    for (int k = 0; k < max_rows; ++k) warm_(qp_vars + k) = 0;
+    detail::carryRowSides(result_.rows, m, last_rows_, last_row_sides_, last_num_rows_,
+                          elapsed_stages_, warm_.segment(qp_vars, max_rows));
+  }
+  qp_.setWarmStart(warm_);
+}
+
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+void Planner<N, Scalar, MaxObstacles, MaxRows>::usePreviousPlan() {
+  result_.fallback = Fallback::PreviousPlan;
+  detail::shiftStages<input_size>(plan_inputs_, elapsed_stages_, N, inputs_);
+}
+
+// Braking: u = clamp(−v / braking_time) held over the horizon.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+void Planner<N, Scalar, MaxObstacles, MaxRows>::brake(const StateVector& state) {
+  result_.fallback = Fallback::Braking;
+  const InputVector u = detail::brakingInput(state, config_.braking_time, config_.input_lower,
+                                             config_.input_upper);
+  for (int i = 0; i < N; ++i) inputs_.template segment<3>(3 * i) = u;
+}
+
+// Publishes the plan and remembers what the next step needs.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+void Planner<N, Scalar, MaxObstacles, MaxRows>::finishStep(const StateVector& x0) {
+  // Clamp every input into the bounds: a QP answer is already inside up to
+  // its tolerance; a fallback plan is made so here.
+  bool clamped = false;
+  for (int i = 0; i < N; ++i) {
+    const InputVector u = detail::clampInput<Scalar>(inputs_.template segment<3>(3 * i),
+                                                     config_.input_lower, config_.input_upper);
+    clamped = clamped || u != inputs_.template segment<3>(3 * i);
+    inputs_.template segment<3>(3 * i) = u;
+  }
+  // The refinement loop rolled out and measured these very inputs already.
+  if (clamped) plan_clearance_.reset();
+  if (!plan_clearance_) rollOut(x0, inputs_);
+  // A finite state so large that the roll-out overflows (step() refuses
+  // those whose free motion does): publish it held, never an infinite plan.
+  if (!detail::allFinite(result_.predicted_states)) {
+    plan_clearance_.reset();
+    for (int i = 0; i < N; ++i) result_.predicted_states.col(i) = x0;
+  }
+  for (int i = 0; i < N; ++i) result_.planned_inputs.col(i) = inputs_.template segment<3>(3 * i);
+  result_.command = inputs_.template head<3>();
+  result_.min_clearance = plan_clearance_ ? *plan_clearance_ : clearance(x0);
+  previous_input_ = result_.command;
+  last_num_rows_ = result_.num_rows;
+  for (int k = 0; k < result_.num_rows; ++k) {
+    last_rows_[static_cast<std::size_t>(k)] = result_.rows[static_cast<std::size_t>(k)];
+    last_row_sides_[static_cast<std::size_t>(k)] =
+        result_.fallback == Fallback::None ? qp_.activeSet()(qp_vars + k)
+                                           : static_cast<signed char>(0);
+  }
+  plan_inputs_ = inputs_.head(num_inputs);
+  plan_states_ = result_.predicted_states;
+  plan_start_ = x0;
+  plan_time_ = now_;
+  has_plan_ = true;
+}
+
+}  // namespace mpc

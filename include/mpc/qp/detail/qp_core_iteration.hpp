@@ -1,0 +1,346 @@
+// QpCore solve: input checks, then the dual active-set iteration (most
+// violated constraint, dependent candidates, the infeasibility proof).
+// Member definitions of mpc::detail::QpCore, included at the end of
+// <mpc/qp/detail/qp_core.hpp>.
+#pragma once
+
+#include <mpc/qp/detail/qp_core.hpp>
+
+#include <Eigen/Core>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace mpc::detail {
+
+// ---------------------------------------------------------------- solve
+
+template <typename Scalar>
+template <typename DerivedF, typename DerivedL, typename DerivedU, typename DerivedLA,
+          typename DerivedUA>
+bool QpCore<Scalar>::loadVectors(const Eigen::MatrixBase<DerivedF>& f,
+                                 const Eigen::MatrixBase<DerivedL>& lb,
+                                 const Eigen::MatrixBase<DerivedU>& ub,
+                                 const Eigen::MatrixBase<DerivedLA>& lA,
+                                 const Eigen::MatrixBase<DerivedUA>& uA) {
+  const Eigen::Index m = lA.size();
+  if (f.size() != n_ || lb.size() != n_ || ub.size() != n_ || m > max_m_ || uA.size() != m) {
+    return false;
+  }
+  VectorMap(f_, n_) = f;
+  VectorMap(lb_, n_) = lb;
+  VectorMap(ub_, n_) = ub;
+  VectorMap(la_, m) = lA;
+  VectorMap(ua_, m) = uA;
+  return true;
+}
+
+template <typename Scalar>
+QpStatus QpCore<Scalar>::refuse(QpStatus status) {
+  state_.warm_pending = false;
+  state_.m = 0;
+  m_ = 0;
+  ldl_.clear();
+  std::fill(x_, x_ + n_, Scalar(0));
+  std::fill(bound_mult_, bound_mult_ + n_, Scalar(0));
+  std::fill(row_mult_, row_mult_ + max_m_, Scalar(0));
+  std::fill(active_, active_ + n_ + max_m_, static_cast<signed char>(0));
+  const bool warm = info_.warm_started;
+  const int iterations = info_.iterations;
+  info_ = QpInfo<Scalar>{};
+  info_.warm_started = warm;
+  info_.iterations = iterations;
+  info_.status = status;
+  return status;
+}
+
+template <typename Scalar>
+QpStatus QpCore<Scalar>::solve(int m, RowsAccess<Scalar> rows, const Scalar* directions,
+                               Eigen::Index direction_stride) {
+  m_ = m;
+  state_.m = m;
+  rows_ = rows;
+  directions_ = directions;
+  direction_stride_ = direction_stride;
+  constexpr Scalar inf = std::numeric_limits<Scalar>::infinity();
+  // NaN fails every comparison, so each test is written to reject it.
+  for (int i = 0; i < n_; ++i) {
+    if (!(lb_[i] <= ub_[i]) || !(lb_[i] < inf) || !(ub_[i] > -inf)) return refuse(QpStatus::InvalidInput);
+  }
+  for (int k = 0; k < m_; ++k) {
+    if (!(la_[k] <= ua_[k]) || !(la_[k] < inf) || !(ua_[k] > -inf)) return refuse(QpStatus::InvalidInput);
+  }
+  if (!allFiniteSum(ConstVectorMap(f_, n_))) return refuse(QpStatus::InvalidInput);
+  // A NaN or Inf in a row makes its norm NaN or Inf; so does a row whose norm
+  // overflows, which the violation scaling could not use either.
+  for (int k = 0; k < m_; ++k) {
+    Scalar sum = Scalar(0);
+    Scalar big = Scalar(0);
+    const Scalar* row = rows_.data + k * rows_.row_stride;
+    for (int j = 0; j < n_; ++j) big = std::max(big, std::abs(row[j * rows_.col_stride]));
+    if (!(big < inf)) return refuse(QpStatus::InvalidInput);
+    if (big > Scalar(0)) {
+      for (int j = 0; j < n_; ++j) {
+        const Scalar a = row[j * rows_.col_stride] / big;
+        sum += a * a;
+      }
+    }
+    row_norm_[k] = big * std::sqrt(sum);
+    if (!(row_norm_[k] < inf)) return refuse(QpStatus::InvalidInput);
+  }
+  if (directions_ != nullptr) {
+    for (int k = 0; k < m_; ++k) {
+      if (!allFiniteSum(ConstVectorMap(directions_ + k * direction_stride_, n_))) {
+        return refuse(QpStatus::InvalidInput);
+      }
+    }
+  }
+  iteration_limit_ = settings_.max_iterations > 0 ? settings_.max_iterations
+                                                  : std::max(100, 5 * (n_ + max_m_));
+  rebuild_limit_ = settings_.max_rebuilds > 0 ? settings_.max_rebuilds : std::max(10, n_);
+  return finish(iterate());
+}
+
+// The constraint outside the working set (and not set aside) with the
+// largest violation over its normal's length, past the primal allowance
+// τp·(‖N‖ + |N|ᵀ|x|); under the smallest-index rule, the first one. Records A x.
+template <typename Scalar>
+bool QpCore<Scalar>::mostViolated(int& constraint, int& sign) {
+  const Scalar tol = settings_.primal_tolerance;
+  Scalar worst = Scalar(0);
+  constraint = -1;
+  auto consider = [&](int c, Scalar value, Scalar lower, Scalar upper) {
+    if (active_[c] != 0 || aside_[c] != 0) return;
+    if (smallest_index_rule_ && constraint >= 0) return;
+    const Scalar norm = normalNorm(c);
+    const Scalar below = lower - value;
+    const Scalar above = value - upper;
+    const Scalar excess = std::max(below, above);
+    // |N|ᵀ|x| ≥ |Nᵀx|: the cheap test first, the exact one for what passes it.
+    if (!(excess > tol * (norm + std::abs(value)))) return;
+    if (!(excess > tol * (norm + normalMagnitude(c, x_)))) return;
+    const Scalar score = excess / std::max(norm, std::numeric_limits<Scalar>::min());
+    if (constraint < 0 || score > worst) {
+      worst = score;
+      constraint = c;
+      sign = below > above ? -1 : 1;
+    }
+  };
+  // A bound can be violated only where x is outside [lb, ub]: one
+  // predictable test rules out most variables.
+  for (int i = 0; i < n_; ++i) {
+    if (!(x_[i] >= lb_[i] && x_[i] <= ub_[i])) consider(i, x_[i], lb_[i], ub_[i]);
+  }
+  if (m_ == 0) return constraint >= 0;
+  rowsTimes(x_, row_value_);
+  for (int k = 0; k < m_; ++k) consider(n_ + k, row_value_[k], la_[k], ua_[k]);
+  return constraint >= 0;
+}
+
+// c (side `sign`) is dependent on the working set with weights p = direction_
+// (g_c ≈ Σ p_i g_i, g = side·N) and no inequality can give way (every p_i ≤ 0).
+// Then μ = (1, −p) is a dual ray: any feasible x has eᵀx ≤ Σμh for
+// e = Σμ_i g_i, so the problem is infeasible when even the smallest eᵀx over
+// the box lb ≤ x ≤ ub exceeds Σμh by more than the constraints' combined
+// tolerance (QpStatus::Infeasible). Entries of e at rounding level
+// (τd against Σ|μ_i||N_i|) count as zero; any other entry on a variable
+// unbounded in that direction leaves nothing proven.
+template <typename Scalar>
+bool QpCore<Scalar>::provesInfeasible(int c, int sign) {
+  const int q = ldl_.size();
+  const Scalar tol = settings_.primal_tolerance;
+  Scalar* residual = scratch_a_;  // e = Σ μ_i g_i
+  Scalar* size = scratch_b_;      // Σ |μ_i||N_i|
+  std::fill(residual, residual + n_, Scalar(0));
+  std::fill(size, size + n_, Scalar(0));
+  auto add = [&](int constraint, Scalar weight) {
+    if (constraint < n_) {
+      residual[constraint] += weight;
+      size[constraint] += std::abs(weight);
+    } else {
+      rowAxpy(constraint - n_, weight, residual);
+      rowMagnitudeAxpy(constraint - n_, std::abs(weight), size);
+    }
+  };
+  add(c, Scalar(sign));
+  Scalar gap = -Scalar(sign) * activeValue(c, sign);  // −Σμh
+  Scalar allowance = tol * (normalNorm(c) + normalMagnitude(c, x_));
+  for (int i = 0; i < q; ++i) {
+    const int w = ws_constraint_[i];
+    const Scalar mu = -direction_[i];
+    add(w, mu * Scalar(ws_sign_[i]));
+    gap -= mu * Scalar(ws_sign_[i]) * activeValue(w, ws_sign_[i]);
+    allowance += std::abs(mu) * tol * (normalNorm(w) + normalMagnitude(w, x_));
+  }
+  // −min over the box of eᵀx = Σ_j max(−e_j lb_j, −e_j ub_j).
+  for (int j = 0; j < n_; ++j) {
+    const Scalar e = residual[j];
+    if (!(std::abs(e) > settings_.dual_tolerance * size[j])) continue;
+    const Scalar reach = e > Scalar(0) ? -e * lb_[j] : -e * ub_[j];
+    allowance += reach;
+  }
+  return gap > allowance && std::isfinite(gap) && std::isfinite(allowance);
+}
+
+template <typename Scalar>
+QpStatus QpCore<Scalar>::iterate() {
+  multiplyByBlocks(f_, x_unc_);
+  for (int i = 0; i < n_; ++i) x_unc_[i] = -x_unc_[i];
+  f_scale_ = ConstVectorMap(f_, n_).cwiseAbs().maxCoeff();
+  rowsTimes(x_unc_, row_unc_);
+  ldl_.clear();
+  candidate_of_ = -1;
+  updates_since_rebuild_ = 0;
+  degenerate_steps_ = 0;
+  smallest_index_rule_ = false;
+  std::fill(active_, active_ + n_ + max_m_, static_cast<signed char>(0));
+  std::fill(aside_, aside_ + n_ + max_m_, static_cast<signed char>(0));
+  std::fill(have_direction_, have_direction_ + cached_, static_cast<signed char>(0));
+
+  if (state_.warm_pending) {
+    state_.warm_pending = false;
+    for (int c = 0; c < n_ + m_; ++c) {
+      const int sign = warm_[c] > 0 ? 1 : (warm_[c] < 0 ? -1 : 0);
+      // A side at ±infinity cannot be held: that part of the guess is void.
+      if (sign != 0 && std::isfinite(activeValue(c, sign))) tryAdd(c, sign, Scalar(0));
+    }
+  }
+
+  const Scalar dual_tol = settings_.dual_tolerance;
+  bool multipliers_current = false;  // λ* and x already belong to the working set
+  int verifications = 0;
+  for (;;) {
+    const int q = ldl_.size();
+    if (!multipliers_current) {
+      // 1. Multipliers that make every working constraint active:
+      //    G λ = N_W x₀ − b_W, the stationary point of the restricted dual.
+      for (int i = 0; i < q; ++i) {
+        const int c = ws_constraint_[i];
+        const int s = ws_sign_[i];
+        const Scalar free_value = c < n_ ? x_unc_[c] : row_unc_[c - n_];
+        lambda_[i] = Scalar(s) * (free_value - activeValue(c, s));
+      }
+      ldl_.solve(lambda_, lambda_);
+      if (!allFiniteSum(ConstVectorMap(lambda_, q))) return QpStatus::NumericalError;
+
+      // 2. Dual feasibility, relative to the multipliers' scale. A negative
+      //    inequality multiplier: step from λ* towards λ until the first one
+      //    reaches zero, and drop it.
+      Scalar scale = f_scale_;
+      for (int i = 0; i < q; ++i) {
+        scale = std::max(scale, std::abs(lambda_[i]) * normalNorm(ws_constraint_[i]));
+      }
+      int blocking = -1;
+      Scalar step = Scalar(1);
+      for (int i = 0; i < q; ++i) {
+        const int c = ws_constraint_[i];
+        if (isEquality(c) || !(lambda_[i] * normalNorm(c) < -dual_tol * scale)) continue;
+        const Scalar r = std::max(Scalar(0), lambda_star_[i] / (lambda_star_[i] - lambda_[i]));
+        if (blocking < 0 || r < step ||
+            (smallest_index_rule_ && r == step && c < ws_constraint_[blocking])) {
+          step = r;
+          blocking = i;
+        }
+      }
+      if (blocking >= 0) {
+        if (!countIteration()) return QpStatus::IterationLimit;
+        noteStep(step);
+        for (int i = 0; i < q; ++i) lambda_star_[i] += step * (lambda_[i] - lambda_star_[i]);
+        removeAt(blocking);
+        continue;
+      }
+      // λ is dual feasible: take it. x is now the minimiser with W active.
+      std::copy(lambda_, lambda_ + q, lambda_star_);
+      primalFromMultipliers();
+    }
+    multipliers_current = false;
+
+    // 3. Primal feasibility. None violated: a candidate optimum, verified at
+    //    x (and refined) before it is called Optimal. A failed verification
+    //    looks at the refined point again: x₀ − H⁻¹Nᵀλ may have cancelled.
+    int c = -1;
+    int sign = 0;
+    if (!mostViolated(c, sign)) {
+      const Scalar accuracy = verify(true);
+      if (accuracy <= Scalar(1)) return QpStatus::Optimal;
+      if (++verifications > 2 * n_ + 2) {
+        return accuracy <= settings_.inaccurate_ratio ? QpStatus::Inaccurate
+                                                      : QpStatus::NumericalError;
+      }
+      // A factor built by many updates carries rounding into entries that
+      // are exactly zero afresh (constraints H does not couple): rebuild it
+      // and take the multipliers again.
+      if (updates_since_rebuild_ > 0) {
+        const QpStatus rebuilt = rebuild();
+        if (rebuilt != QpStatus::Optimal) return rebuilt;
+        continue;
+      }
+      // A multiplier of the wrong sign that the iteration's coarser test (one
+      // scale for all) let through: its constraint leaves, the iteration goes on.
+      if (wrong_sign_ >= 0) {
+        if (!countIteration()) return QpStatus::IterationLimit;
+        removeAt(wrong_sign_);
+        continue;
+      }
+      if (!mostViolated(c, sign)) {
+        return accuracy <= settings_.inaccurate_ratio ? QpStatus::Inaccurate
+                                                      : QpStatus::NumericalError;
+      }
+    }
+    if (!countIteration()) return QpStatus::IterationLimit;
+    if (tryAdd(c, sign, Scalar(0))) continue;
+    // A pivot that looks dependent may be rounding accumulated over many
+    // updates of the factor: rebuild it from the Gram entries and retry.
+    if (updates_since_rebuild_ > 0) {
+      const QpStatus rebuilt = rebuild();
+      if (rebuilt != QpStatus::Optimal) return rebuilt;
+      if (tryAdd(c, sign, Scalar(0))) continue;
+    }
+
+    // 4. c depends on W: g_c = Σ p_i g_i. Raising λ_c by t while lowering λ_W
+    //    by t·p keeps x and improves the dual by t times c's violation, so
+    //    either a member of W reaches zero and leaves, or the dual is
+    //    unbounded: a ray that proves the primal infeasible, if it checks out.
+    for (int attempt = 0; attempt <= n_; ++attempt) {
+      const int qq = ldl_.size();
+      Scalar diagonal;
+      gramColumn(c, sign, qq, diagonal);
+      ldl_.solve(column_, direction_);
+      int leaving = -1;
+      Scalar t = Scalar(0);
+      for (int i = 0; i < qq; ++i) {
+        const int w = ws_constraint_[i];
+        if (isEquality(w) || !(direction_[i] > Scalar(0))) continue;
+        const Scalar r = lambda_star_[i] / direction_[i];
+        if (leaving < 0 || r < t || (smallest_index_rule_ && r == t && w < ws_constraint_[leaving])) {
+          t = r;
+          leaving = i;
+        }
+      }
+      if (leaving < 0) {
+        if (provesInfeasible(c, sign)) return QpStatus::Infeasible;
+        // Not proven: c may be independent after all, only nearly parallel
+        // (in the H⁻¹ metric) to the working set. A stale factor is rebuilt
+        // and the iteration repeated; otherwise c joins with any pivot above
+        // rounding, or is set aside for this solve (the verification still
+        // judges it) while the other constraints are looked at.
+        if (updates_since_rebuild_ > 0) {
+          const QpStatus rebuilt = rebuild();
+          if (rebuilt != QpStatus::Optimal) return rebuilt;
+        } else if (!tryAdd(c, sign, Scalar(0), true)) {
+          aside_[c] = 1;
+        }
+        break;
+      }
+      t = std::max(t, Scalar(0));
+      noteStep(t);
+      for (int i = 0; i < qq; ++i) lambda_star_[i] -= t * direction_[i];
+      removeAt(leaving);
+      if (!countIteration()) return QpStatus::IterationLimit;
+      if (tryAdd(c, sign, t)) break;
+    }
+  }
+}
+
+}  // namespace mpc::detail

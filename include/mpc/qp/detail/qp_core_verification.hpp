@@ -1,0 +1,227 @@
+// QpCore verification: multipliers, the acceptance tests of QpStatus at the
+// returned point, Newton refinement, and the final status.
+// Member definitions of mpc::detail::QpCore, included at the end of
+// <mpc/qp/detail/qp_core.hpp>.
+#pragma once
+
+#include <mpc/qp/detail/qp_core.hpp>
+
+#include <Eigen/Core>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace mpc::detail {
+
+// y from λ* (y = side·λ*), and every bound of the working set exactly at its
+// side. A multiplier within n·ε·Y of zero is zero, Y the largest |y_c|‖N_c‖∞
+// among the constraints coupled to it: that is the rounding level of the
+// Gram solve, which mixes the multipliers of constraints that share a block
+// of H, directly or through a chain (group_: union-find over the blocks).
+template <typename Scalar>
+void QpCore<Scalar>::setMultipliers() {
+  const int q = ldl_.size();
+  const int blocks = state_.num_blocks;
+  auto root = [&](int b) {
+    while (group_[b] != b) b = group_[b] = group_[group_[b]];
+    return b;
+  };
+  for (int b = 0; b < blocks; ++b) group_[b] = b;
+  // Per member: ‖N‖∞ in column_, the first block it touches in direction_
+  // (−1: none), its blocks joined into one group.
+  for (int i = 0; i < q; ++i) {
+    const int c = ws_constraint_[i];
+    int first = -1;
+    Scalar height = Scalar(1);
+    if (c < n_) {
+      first = block_of_[c];
+    } else {
+      height = Scalar(0);
+      const Scalar* row = rows_.data + (c - n_) * rows_.row_stride;
+      for (int j = 0; j < n_; ++j) {
+        const Scalar a = std::abs(row[j * rows_.col_stride]);
+        if (a == Scalar(0)) continue;
+        height = std::max(height, a);
+        const int b = root(block_of_[j]);
+        if (first < 0) {
+          first = b;
+        } else if (b != root(first)) {
+          group_[b] = root(first);
+        }
+      }
+    }
+    column_[i] = height;
+    direction_[i] = Scalar(first);
+  }
+  Scalar* largest = scratch_b_;  // per group
+  std::fill(largest, largest + blocks, Scalar(0));
+  for (int i = 0; i < q; ++i) {
+    if (direction_[i] < Scalar(0)) continue;
+    Scalar& level = largest[root(static_cast<int>(direction_[i]))];
+    level = std::max(level, std::abs(lambda_star_[i]) * column_[i]);
+  }
+  const Scalar rounding = Scalar(n_) * std::numeric_limits<Scalar>::epsilon();
+  for (int i = 0; i < q; ++i) {
+    if (direction_[i] < Scalar(0)) continue;
+    const Scalar level = rounding * largest[root(static_cast<int>(direction_[i]))];
+    if (std::abs(lambda_star_[i]) * column_[i] <= level) lambda_star_[i] = Scalar(0);
+  }
+  std::fill(bound_mult_, bound_mult_ + n_, Scalar(0));
+  std::fill(row_mult_, row_mult_ + max_m_, Scalar(0));
+  for (int i = 0; i < q; ++i) {
+    const int c = ws_constraint_[i];
+    const Scalar y = lambda_star_[i] * Scalar(ws_sign_[i]);
+    if (c < n_) {
+      bound_mult_[c] = y;
+      x_[c] = activeValue(c, ws_sign_[i]);
+    } else {
+      row_mult_[c - n_] = y;
+    }
+  }
+}
+
+// The acceptance tests of QpStatus at the current x and λ*, refined by up to
+// settings.refinement_steps Newton steps while they fail (if may_refine). Returns
+// tolerance_ratio; leaves r = Hx + f + Σ y N in scratch_a_ and A x in row_value_.
+template <typename Scalar>
+Scalar QpCore<Scalar>::verify(bool may_refine) {
+  for (int step = 0;; ++step) {
+    setMultipliers();
+    const int q = ldl_.size();
+    Scalar* r = scratch_a_;
+    Scalar* size = scratch_b_;
+    multiplyByHessian(x_, r);
+    // |Hx| ≤ |H||x| entry by entry: the tests are made against |Hx| first
+    // (kept in candidate_), and an entry that fails is measured again with
+    // the exact magnitude.
+    candidate_of_ = -1;
+    for (int i = 0; i < n_; ++i) size[i] = candidate_[i] = std::abs(r[i]);
+    info_.objective = Scalar(0.5) * ConstVectorMap(x_, n_).dot(ConstVectorMap(r, n_)) +
+                      ConstVectorMap(f_, n_).dot(ConstVectorMap(x_, n_));
+    for (int i = 0; i < n_; ++i) {
+      r[i] += f_[i] + bound_mult_[i];
+      size[i] += std::abs(f_[i]) + std::abs(bound_mult_[i]);
+    }
+    for (int k = 0; k < m_; ++k) {
+      if (row_mult_[k] == Scalar(0)) continue;
+      rowAxpy(k, row_mult_[k], r);
+      rowMagnitudeAxpy(k, std::abs(row_mult_[k]), size);
+    }
+    // Stationarity entry by entry against its own terms' magnitude (the
+    // componentwise backward error); a wrong-signed multiplier against the
+    // entries its normal touches.
+    const Scalar dual_tol = settings_.dual_tolerance;
+    for (int i = 0; i < n_; ++i) {
+      if (std::abs(r[i]) > dual_tol * size[i]) size[i] += hessianMagnitude(i, x_) - candidate_[i];
+    }
+    Scalar worst = Scalar(0);
+    for (int i = 0; i < n_; ++i) worst = std::max(worst, ratio(std::abs(r[i]), dual_tol * size[i]));
+    info_.dual_residual = ConstVectorMap(r, n_).cwiseAbs().maxCoeff();
+    wrong_sign_ = -1;
+    Scalar worst_sign = Scalar(0);
+    for (int i = 0; i < q; ++i) {
+      const int c = ws_constraint_[i];
+      if (isEquality(c) || !(lambda_star_[i] < Scalar(0))) continue;
+      const Scalar wrong = -lambda_star_[i];
+      Scalar measured = Scalar(0);
+      if (c < n_) {
+        measured = ratio(wrong, dual_tol * size[c]);
+      } else {
+        const Scalar* row = rows_.data + (c - n_) * rows_.row_stride;
+        for (int j = 0; j < n_; ++j) {
+          const Scalar a = std::abs(row[j * rows_.col_stride]);
+          if (a > Scalar(0)) measured = std::max(measured, ratio(wrong * a, dual_tol * size[j]));
+        }
+      }
+      if (measured > worst_sign) {
+        worst_sign = measured;
+        if (measured > Scalar(1)) wrong_sign_ = i;
+      }
+    }
+    worst = std::max(worst, worst_sign);
+    // Primal: violation, or for a held side the distance to it.
+    const Scalar tol = settings_.primal_tolerance;
+    Scalar violation = Scalar(0);
+    auto check = [&](int c, Scalar value, Scalar lower, Scalar upper) {
+      const int held = active_[c];
+      Scalar excess = std::max({lower - value, value - upper, Scalar(0)});
+      if (held != 0) excess = std::abs(value - activeValue(c, held));
+      if (!(excess == Scalar(0))) {  // NaN continues too
+        violation = std::max(violation, excess);
+        worst = std::max(worst, ratio(excess, tol * (normalNorm(c) + normalMagnitude(c, x_))));
+      }
+    };
+    for (int i = 0; i < n_; ++i) check(i, x_[i], lb_[i], ub_[i]);
+    rowsTimes(x_, row_value_);
+    for (int k = 0; k < m_; ++k) check(n_ + k, row_value_[k], la_[k], ua_[k]);
+    info_.primal_residual = violation;
+    info_.tolerance_ratio = worst;
+    if (!(worst > Scalar(1)) || !may_refine || step >= settings_.refinement_steps) return worst;
+    refine();
+    ++info_.refinements;
+  }
+}
+
+// One Newton step on the working set's KKT system
+//     [H  N_Wᵀ] [dx]     [r_d]        r_d = Hx + f + N_Wᵀy
+//     [N_W  0 ] [dy] = − [r_p],       r_p = N_W x − b_W,
+// through the factor: G dy = r_p − N_W H⁻¹r_d, dx = −H⁻¹(r_d + N_Wᵀdy).
+// Recovers the digits that x₀ − H⁻¹N_Wᵀλ loses to cancellation (H tiny or
+// huge against f) and that a factor built by many updates has lost.
+template <typename Scalar>
+void QpCore<Scalar>::refine() {
+  const int q = ldl_.size();
+  Scalar* rd = scratch_a_;
+  multiplyByBlocks(rd, candidate_);  // z = H⁻¹r_d
+  candidate_of_ = -1;
+  for (int i = 0; i < q; ++i) {
+    const int c = ws_constraint_[i];
+    const int s = ws_sign_[i];
+    const Scalar rp = (c < n_ ? x_[c] : row_value_[c - n_]) - activeValue(c, s);
+    column_[i] = Scalar(s) * (rp - normalValue(c, candidate_));
+  }
+  ldl_.solve(column_, direction_);  // dλ = side·dy
+  for (int i = 0; i < q; ++i) {
+    const int c = ws_constraint_[i];
+    const Scalar dy = direction_[i] * Scalar(ws_sign_[i]);
+    if (c < n_) {
+      rd[c] += dy;
+    } else {
+      rowAxpy(c - n_, dy, rd);
+    }
+    lambda_star_[i] += direction_[i];
+  }
+  multiplyByBlocks(rd, candidate_);
+  for (int i = 0; i < n_; ++i) x_[i] -= candidate_[i];
+}
+
+template <typename Scalar>
+QpStatus QpCore<Scalar>::finish(QpStatus status) {
+  if (status != QpStatus::Optimal && status != QpStatus::Inaccurate &&
+      status != QpStatus::NumericalError) {
+    // Infeasible and the limits: report the last iterate and its residuals.
+    primalFromMultipliers();
+    verify(false);
+  }
+  info_.active_constraints = ldl_.size();
+  for (int i = 0; i < ldl_.size(); ++i) {
+    const int c = ws_constraint_[i];
+    if (isEquality(c)) active_[c] = static_cast<signed char>(QpSide::Upper);  // as documented
+  }
+  const bool finite_answer = allFiniteSum(ConstVectorMap(x_, n_)) &&
+                             allFiniteSum(ConstVectorMap(bound_mult_, n_)) &&
+                             allFiniteSum(ConstVectorMap(row_mult_, max_m_));
+  // Overflow (data near the floating-point range) leaves no trustworthy
+  // answer: report it as bad input rather than let inf or NaN out.
+  if (!finite_answer || !std::isfinite(info_.objective) || !std::isfinite(info_.primal_residual) ||
+      !std::isfinite(info_.dual_residual) || !std::isfinite(info_.tolerance_ratio)) {
+    return refuse(status == QpStatus::Optimal || status == QpStatus::Inaccurate
+                      ? QpStatus::InvalidInput
+                      : QpStatus::NumericalError);
+  }
+  info_.status = status;
+  return status;
+}
+
+}  // namespace mpc::detail
