@@ -24,7 +24,10 @@ RecordedRun recordWith(int obstacles, int steps) {
       run.upper = qp.upper;
     }
     const auto& rows = planner->result().rows;
-    run.qps.push_back(RecordedQp{qp.gradient, qp.rows, qp.row_lower, qp.row_upper,
+    run.qps.push_back(RecordedQp{qp.gradient,
+                                 qp.rows,
+                                 qp.row_lower,
+                                 qp.row_upper,
                                  qp.row_directions,
                                  {rows.begin(), rows.begin() + qp.rows.rows()}});
     x = stepModel<double>(x, planner->result().command, 0.2);

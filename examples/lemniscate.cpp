@@ -26,8 +26,8 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
-#include <optional>
 #include <limits>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <system_error>
@@ -45,12 +45,12 @@ struct Options {
   std::string out = "out/";
   std::string plant = "linear";
   std::string preset = "default";
-  std::string policy;     ///< empty: the preset's
+  std::string policy;              ///< empty: the preset's
   std::string clearance;           ///< samples, continuous; empty: the preset's
   std::vector<std::string> kicks;  ///< --kick STEP:AX,AY,AZ, each
   int steps = 0;                   ///< 0: the scenario's
   double rate = 0.0;               ///< planner calls per second; 0: one per h
-  std::string record_qp;  ///< --record-qp FILE
+  std::string record_qp;           ///< --record-qp FILE
   int horizon = 20;
   unsigned seed = 1;
   double margin = std::numeric_limits<double>::quiet_NaN();  ///< NaN: the planner's default
@@ -178,8 +178,8 @@ std::string distances(const std::vector<double>& d) {
 
 void printRunLine(const RunResult& run) {
   const auto& m = run.metrics;
-  std::cout << std::left << std::setw(16) << run.label << std::right
-            << "  rmse_after_takeoff " << fixed(m.rmse_after_takeoff, 4) << " m"
+  std::cout << std::left << std::setw(16) << run.label << std::right << "  rmse_after_takeoff "
+            << fixed(m.rmse_after_takeoff, 4) << " m"
             << "  min_obstacle_distance " << distances(m.min_obstacle_distance) << " m"
             << "  aps_resets " << m.aps_resets;
   if (!m.aps_reset_steps.empty()) {
@@ -272,13 +272,11 @@ std::string runPlotCommand(const Options& o, const fs::path& dir, const Run& run
   return "gnuplot -c " + shellQuote(o.plot_script) + " run " +
          shellQuote((dir / (run.stem + ".csv")).string()) + ' ' +
          shellQuote((dir / run.stem).string()) + ' ' + shellQuote(run.result.label) + ' ' +
-         shellQuote(obstacleWords(run.scenario)) + ' ' +
-         shellQuote(disturbanceWords(run.scenario));
+         shellQuote(obstacleWords(run.scenario)) + ' ' + shellQuote(disturbanceWords(run.scenario));
 }
 
 /// … and for the side-by-side inputs of a CPS/APS pair.
-std::string comparePlotCommand(const Options& o, const fs::path& dir, const Run& a,
-                               const Run& b) {
+std::string comparePlotCommand(const Options& o, const fs::path& dir, const Run& a, const Run& b) {
   const std::string out = (dir / (fileStem(a.scenario.name) + "-inputs-compare.png")).string();
   auto upper = [](std::string s) {
     for (char& c : s) c = char(std::toupper(static_cast<unsigned char>(c)));
@@ -453,8 +451,7 @@ int main(int argc, char** argv) {
   if (!o.scenario.empty()) names = {o.scenario};
 
   std::cout << "preset " << o.preset << ", plant " << o.plant << ", policy " << o.policy
-            << ", horizon " << o.horizon
-            << ", seed " << o.seed;
+            << ", horizon " << o.horizon << ", seed " << o.seed;
   if (run_options.activation_margin) std::cout << ", margin " << *run_options.activation_margin;
   std::cout << ", output " << dir.string() << "\n\n";
   std::vector<Run> runs;

@@ -14,11 +14,11 @@
 #include <cstdio>
 
 int main() {
-  constexpr double h = 0.2;             // sampling time, s
-  constexpr double deg = 57.29577951;   // degrees per radian
-  mpc::PlannerConfig<double> config;    // the paper's weights and bounds
+  constexpr double h = 0.2;            // sampling time, s
+  constexpr double deg = 57.29577951;  // degrees per radian
+  mpc::PlannerConfig<double> config;   // the paper's weights and bounds
   config.sampling_time = h;
-  mpc::Planner<20> planner(config);     // horizon N = 20: 4 s ahead
+  mpc::Planner<20> planner(config);  // horizon N = 20: 4 s ahead
   if (planner.setupStatus() != mpc::PlannerSetupStatus::Success) {
     std::printf("bad config: %s\n", mpc::toString(planner.configIssue()));
     return 1;
@@ -30,11 +30,11 @@ int main() {
   const mpc::Obstacle<double> obstacles[] = {obstacle};
   if (planner.setObstacles(obstacles) != mpc::PlannerSetupStatus::Success) return 1;
 
-  const mpc::Lemniscate<double> lemniscate;    // c = 1 m, 20 s per loop, z = 0.75 m
-  const mpc::AttitudeThrustMap<double> map;    // 1 kg vehicle, hover at 50 % thrust
+  const mpc::Lemniscate<double> lemniscate;  // c = 1 m, 20 s per loop, z = 0.75 m
+  const mpc::AttitudeThrustMap<double> map;  // 1 kg vehicle, hover at 50 % thrust
   mpc::State<double> x;
-  x << 0.0, 0.0, 0.2, 0.0, 0.0, 0.0;           // at rest, 0.2 m up
-  Eigen::Matrix<double, 3, 20> reference;      // desired positions at (k+1)h … (k+20)h
+  x << 0.0, 0.0, 0.2, 0.0, 0.0, 0.0;       // at rest, 0.2 m up
+  Eigen::Matrix<double, 3, 20> reference;  // desired positions at (k+1)h … (k+20)h
 
   for (int k = 0; k < 100; ++k) {
     mpc::sampleHorizon(lemniscate, k * h, h, reference);

@@ -13,13 +13,13 @@ namespace mpc::sim {
 
 /// One QP of a sequence, with what is known of its solution.
 struct QpProblem {
-  int index = 0;               ///< K in "problem K": position in the file
-  Eigen::MatrixXd H;           ///< n×n, symmetric
-  Eigen::VectorXd f;           ///< n
-  double c = 0.0;              ///< constant term of the objective
-  Eigen::MatrixXd A;           ///< m×n (m may be 0)
-  Eigen::VectorXd lA, uA;      ///< m
-  Eigen::VectorXd lb, ub;      ///< n
+  int index = 0;                     ///< K in "problem K": position in the file
+  Eigen::MatrixXd H;                 ///< n×n, symmetric
+  Eigen::VectorXd f;                 ///< n
+  double c = 0.0;                    ///< constant term of the objective
+  Eigen::MatrixXd A;                 ///< m×n (m may be 0)
+  Eigen::VectorXd lA, uA;            ///< m
+  Eigen::VectorXd lb, ub;            ///< n
   std::optional<Eigen::VectorXd> x;  ///< trusted solution, if stored
   std::optional<double> objective;   ///< trusted optimal value, if stored
 };

@@ -85,8 +85,8 @@ RigidBodyPlant::StateVector RigidBodyPlant::derivative(const StateVector& x,
   const Vector3 v = x.segment<3>(3);
   dx.segment<3>(0) = v;
   // Same thrust-along-body-z force model as AttitudeThrustMap::acceleration().
-  dx.segment<3>(3) = detail::rigidBodyAcceleration(x(kRoll), x(kRoll + 1), x(kRoll + 2),
-                                                   x(kThrust), settings_.mass, settings_.gravity) -
+  dx.segment<3>(3) = detail::rigidBodyAcceleration(x(kRoll), x(kRoll + 1), x(kRoll + 2), x(kThrust),
+                                                   settings_.mass, settings_.gravity) -
                      settings_.drag.cwiseProduct(v) + disturbance;
   const double tau = settings_.attitude_time_constant;
   if (tau > 0.0) {

@@ -165,12 +165,11 @@ RunMetrics computeMetrics(const Scenario& scenario, const std::vector<StepRecord
       if (k + 1 < steps.size()) {
         m.min_obstacle_distance_between_samples[o] =
             std::min(m.min_obstacle_distance_between_samples[o],
-                     segmentDistance(s.true_state.head<3>(),
-                                     steps[k + 1].true_state.head<3>(), c));
-        m.min_obstacle_distance_continuous[o] = std::min(
-            m.min_obstacle_distance_continuous[o],
-            continuousDistance(s.true_state, steps[k + 1].true_state, steps[k + 1].time - s.time,
-                               scenario.obstacles[o], s.time));
+                     segmentDistance(s.true_state.head<3>(), steps[k + 1].true_state.head<3>(), c));
+        m.min_obstacle_distance_continuous[o] =
+            std::min(m.min_obstacle_distance_continuous[o],
+                     continuousDistance(s.true_state, steps[k + 1].true_state,
+                                        steps[k + 1].time - s.time, scenario.obstacles[o], s.time));
       }
     }
   }

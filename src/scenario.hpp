@@ -25,7 +25,7 @@ using Vector6 = Eigen::Matrix<double, 6, 1>;
 /// that starts at `step` (the paper's 0.2 s ramp, modelled by its effect
 /// over that one period: an impulse of velocity acceleration·h).
 struct Disturbance {
-  int step = 0;                        ///< control step k at which it acts
+  int step = 0;                            ///< control step k at which it acts
   Vector3 acceleration = Vector3::Zero();  ///< m/s², world frame
 };
 
@@ -67,9 +67,9 @@ struct RunOptions {
   int horizon = 20;  ///< N; one of supportedHorizons()
   PlantKind plant = PlantKind::Linear;
   Preset preset = Preset::Default;
-  std::optional<ObstacleRowPolicy> policy;  ///< overrides the preset's
-  std::optional<SmoothingMode> smoothing;  ///< overrides the scenario's
-  std::optional<double> activation_margin;  ///< overrides the planner default
+  std::optional<ObstacleRowPolicy> policy;   ///< overrides the preset's
+  std::optional<SmoothingMode> smoothing;    ///< overrides the scenario's
+  std::optional<double> activation_margin;   ///< overrides the planner default
   std::optional<bool> continuous_clearance;  ///< overrides the preset's
   /// Planner calls per second (the timed step); empty: one per h. The horizon
   /// keeps its h; the plant moves between calls, a disturbance acts during
@@ -79,8 +79,8 @@ struct RunOptions {
   double jitter = 0.0;
   /// Applied to the planner's configuration last (tests: one rule at a time).
   std::function<void(PlannerConfig<double>&)> edit_config;
-  unsigned seed = 1;                        ///< measurement noise
-  RigidBodyPlantSettings rigid_body;        ///< for PlantKind::RigidBody
+  unsigned seed = 1;                  ///< measurement noise
+  RigidBodyPlantSettings rigid_body;  ///< for PlantKind::RigidBody
   /// Non-empty: append every step's hard QP that the planner solved
   /// (no fallback), with its solution, to this `.qpseq` file.
   std::string record_qp;
@@ -92,8 +92,8 @@ const std::vector<int>& supportedHorizons();
 /// One planner call of a run, as it happened (one per control step h, or
 /// per call period with RunOptions::rate_hz).
 struct StepRecord {
-  int step = 0;                ///< call index
-  double time = 0.0;           ///< when the call was made, s
+  int step = 0;                          ///< call index
+  double time = 0.0;                     ///< when the call was made, s
   Vector6 true_state = Vector6::Zero();  ///< plant state at kh
   Vector6 measured = Vector6::Zero();    ///< what the planner was given
   Vector6 fed = Vector6::Zero();         ///< what the MPC planned from (APS)
@@ -116,17 +116,17 @@ struct StepRecord {
 
 /// The metrics of DESIGN.md §5 (the keys of the example's JSON).
 struct RunMetrics {
-  double rmse = 0.0;                ///< over all steps, m
-  double rmse_after_takeoff = 0.0;  ///< calls from time 10h on, m
-  double max_error = 0.0;           ///< m
+  double rmse = 0.0;                          ///< over all steps, m
+  double rmse_after_takeoff = 0.0;            ///< calls from time 10h on, m
+  double max_error = 0.0;                     ///< m
   std::vector<double> min_obstacle_distance;  ///< per obstacle, true path at samples, m
   std::vector<double> min_obstacle_distance_between_samples;  ///< along straight segments, m
   /// along the flown path between samples (constant acceleration over each
   /// step, through the recorded states; exact for the linear plant) at h/50, m
   std::vector<double> min_obstacle_distance_continuous;
-  double max_abs_u = 0.0;           ///< max |u| over axes and steps, m/s²
-  double jerk_sum = 0.0;            ///< Σ‖u[k] − u[k−1]‖² (u[−1] = 0)
-  double max_du = 0.0;              ///< max ‖u[k] − u[k−1]‖
+  double max_abs_u = 0.0;  ///< max |u| over axes and steps, m/s²
+  double jerk_sum = 0.0;   ///< Σ‖u[k] − u[k−1]‖² (u[−1] = 0)
+  double max_du = 0.0;     ///< max ‖u[k] − u[k−1]‖
   int aps_resets = 0;
   std::vector<int> aps_reset_steps;
   int obstacle_steps = 0;  ///< steps with at least one obstacle row

@@ -12,12 +12,12 @@
 
 #include <algorithm>
 #include <chrono>
-#include <fstream>
-#include <string>
 #include <cmath>
+#include <fstream>
 #include <limits>
 #include <memory>
 #include <random>
+#include <string>
 
 namespace mpc::sim {
 
@@ -102,7 +102,8 @@ RunResult runWithHorizon(const Scenario& scenario, const RunOptions& options,
       return run;
     }
     if (record.tellp() == 0) record << "qpseq 1\n";
-    record << "# " << scenario.name << ", N = " << N << ", the hard QP of every step without fallback\n";
+    record << "# " << scenario.name << ", N = " << N
+           << ", the hard QP of every step without fallback\n";
   }
 
   Eigen::Matrix<double, 3, N> reference;
@@ -118,15 +119,16 @@ RunResult runWithHorizon(const Scenario& scenario, const RunOptions& options,
     rec.measured = x;
     for (int i = 0; i < 3; ++i) {
       if (scenario.position_noise > 0) rec.measured(i) += scenario.position_noise * gauss(rng);
-      if (scenario.velocity_noise > 0)
-        rec.measured(3 + i) += scenario.velocity_noise * gauss(rng);
+      if (scenario.velocity_noise > 0) rec.measured(3 + i) += scenario.velocity_noise * gauss(rng);
     }
     sampleHorizon(lemniscate, t, h, reference);
     rec.reference = timed ? lemniscate(t + dt) : Vector3(reference.col(0));
     const auto started = std::chrono::steady_clock::now();
-    rec.status = timed ? planner->step(t, rec.measured, reference)
-                       : planner->step(rec.measured, reference);
-    rec.solve_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - started).count();
+    rec.status =
+        timed ? planner->step(t, rec.measured, reference) : planner->step(rec.measured, reference);
+    rec.solve_us =
+        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - started)
+            .count();
     const auto& result = planner->result();
     if (record.is_open() && result.fallback == Fallback::None) {
       const QpView<double> qp = planner->lastQp();
@@ -183,12 +185,11 @@ RunResult runWithHorizon(const Scenario& scenario, const RunOptions& options,
         std::min(run.metrics.min_obstacle_distance_between_samples[o],
                  segmentDistance(last, x.head<3>(), scenario.obstacles[o].centre));
     if (!run.steps.empty()) {
-      const double last_period =
-          (timed ? t : scenario.steps * h) - run.steps.back().time;
-      run.metrics.min_obstacle_distance_continuous[o] = std::min(
-          run.metrics.min_obstacle_distance_continuous[o],
-          continuousDistance(run.steps.back().true_state, x, last_period, scenario.obstacles[o],
-                             run.steps.back().time));
+      const double last_period = (timed ? t : scenario.steps * h) - run.steps.back().time;
+      run.metrics.min_obstacle_distance_continuous[o] =
+          std::min(run.metrics.min_obstacle_distance_continuous[o],
+                   continuousDistance(run.steps.back().true_state, x, last_period,
+                                      scenario.obstacles[o], run.steps.back().time));
     }
   }
   return run;

@@ -31,8 +31,8 @@ namespace {
 
 // Runs one step with allocation forbidden.
 template <typename PlannerType, typename Ref>
-mpc::PlannerStatus stepWithoutMalloc(PlannerType& planner, const typename PlannerType::StateVector& x,
-                                     const Ref& ref) {
+mpc::PlannerStatus stepWithoutMalloc(PlannerType& planner,
+                                     const typename PlannerType::StateVector& x, const Ref& ref) {
   Eigen::internal::set_is_malloc_allowed(false);
   const mpc::PlannerStatus status = planner.step(x, ref);
   Eigen::internal::set_is_malloc_allowed(true);

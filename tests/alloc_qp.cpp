@@ -142,8 +142,8 @@ TEST_CASE("QP alloc: fixed-size 60x4 solver (the paper's N = 20)", "[qp][alloc]"
   bool finite = false;
   {
     NoMalloc guard;
-    status = solver.solve(infeasible.f, infeasible.lb, infeasible.ub, infeasible.A,
-                          infeasible.lA, infeasible.uA);
+    status = solver.solve(infeasible.f, infeasible.lb, infeasible.ub, infeasible.A, infeasible.lA,
+                          infeasible.uA);
     finite = solver.solution().allFinite();
   }
   CHECK(status == QpStatus::Infeasible);
@@ -186,8 +186,8 @@ TEST_CASE("QP alloc: dynamic solver allocates only in its constructor", "[qp][al
   QpStatus status = QpStatus::NotRun;
   {
     NoMalloc guard;
-    status = solver.solve(infeasible.f, infeasible.lb, infeasible.ub, infeasible.A,
-                          infeasible.lA, infeasible.uA);
+    status = solver.solve(infeasible.f, infeasible.lb, infeasible.ub, infeasible.A, infeasible.lA,
+                          infeasible.uA);
   }
   CHECK(status == QpStatus::Infeasible);
   CHECK(solver.solution().allFinite());

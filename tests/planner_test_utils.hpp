@@ -85,10 +85,9 @@ inline double paperCost(const Vector6& x0, const VectorX& inputs, const VectorX&
 
 /// The same cost as Σᵢ ‖ŷᵢ − y_d,ᵢ‖²_Q + ‖ûᵢ‖²_R + ‖ûᵢ − ûᵢ₋₁‖²_S with
 /// per-axis diagonal weights (the planner's configuration), as a plain sum.
-inline double paperCostDiagonal(const Vector6& x0, const VectorX& inputs,
-                                const VectorX& reference, const Vector3& previous_input,
-                                const Vector3& q, const Vector3& r, const Vector3& s,
-                                double h) {
+inline double paperCostDiagonal(const Vector6& x0, const VectorX& inputs, const VectorX& reference,
+                                const Vector3& previous_input, const Vector3& q, const Vector3& r,
+                                const Vector3& s, double h) {
   Vector6 x = x0;
   Vector3 before = previous_input;
   double j = 0.0;
@@ -155,8 +154,7 @@ bool withinBounds(const Eigen::Matrix<Scalar, 3, 1>& u, const Eigen::Matrix<Scal
 
 /// Every column of a 3×N plan within the bounds.
 template <typename Derived, typename Scalar>
-bool planWithinBounds(const Eigen::MatrixBase<Derived>& plan,
-                      const Eigen::Matrix<Scalar, 3, 1>& lo,
+bool planWithinBounds(const Eigen::MatrixBase<Derived>& plan, const Eigen::Matrix<Scalar, 3, 1>& lo,
                       const Eigen::Matrix<Scalar, 3, 1>& hi, double tol = 1e-9) {
   for (Eigen::Index j = 0; j < plan.cols(); ++j) {
     const Eigen::Matrix<Scalar, 3, 1> u = plan.col(j);
@@ -214,11 +212,17 @@ inline StepKkt kktCheck(const MatrixX& hessian, const VectorX& gradient, const V
   int k = 0;
   const auto consider = [&](const VectorR& normal, Real value, Real low_side, Real high_side) {
     const Real scale = 1 + (normal.cwiseAbs().array() * x.cwiseAbs().array()).sum();
-    const Real low = std::isfinite(static_cast<double>(low_side)) ? (low_side - value) / (scale + std::abs(low_side)) : Real(-1);
-    const Real high = std::isfinite(static_cast<double>(high_side)) ? (value - high_side) / (scale + std::abs(high_side)) : Real(-1);
+    const Real low = std::isfinite(static_cast<double>(low_side))
+                         ? (low_side - value) / (scale + std::abs(low_side))
+                         : Real(-1);
+    const Real high = std::isfinite(static_cast<double>(high_side))
+                          ? (value - high_side) / (scale + std::abs(high_side))
+                          : Real(-1);
     out.primal = std::max(out.primal, static_cast<double>(std::max({low, high, Real(0)})));
-    if (low >= -active_tolerance) e.col(k++) = -normal;
-    else if (high >= -active_tolerance) e.col(k++) = normal;
+    if (low >= -active_tolerance)
+      e.col(k++) = -normal;
+    else if (high >= -active_tolerance)
+      e.col(k++) = normal;
   };
   for (int i = 0; i < n; ++i) {
     consider(VectorR::Unit(n, i), x(i), static_cast<Real>(lower(i)), static_cast<Real>(upper(i)));
@@ -235,15 +239,18 @@ inline StepKkt kktCheck(const MatrixX& hessian, const VectorX& gradient, const V
   std::vector<bool> passive(static_cast<std::size_t>(k), false);
   const auto solvePassive = [&](VectorR& s) {
     std::vector<int> idx;
-    for (int j = 0; j < k; ++j) if (passive[static_cast<std::size_t>(j)]) idx.push_back(j);
+    for (int j = 0; j < k; ++j)
+      if (passive[static_cast<std::size_t>(j)]) idx.push_back(j);
     s = VectorR::Zero(k);
     if (idx.empty()) return;
     MatrixR ep(n, static_cast<Eigen::Index>(idx.size()));
-    for (std::size_t j = 0; j < idx.size(); ++j) ep.col(static_cast<Eigen::Index>(j)) = cols.col(idx[j]);
+    for (std::size_t j = 0; j < idx.size(); ++j)
+      ep.col(static_cast<Eigen::Index>(j)) = cols.col(idx[j]);
     const VectorR sp = ep.colPivHouseholderQr().solve(b);
     for (std::size_t j = 0; j < idx.size(); ++j) s(idx[j]) = sp(static_cast<Eigen::Index>(j));
   };
-  const Real scale = 1 + (h.cwiseAbs() * x.cwiseAbs()).cwiseAbs().maxCoeff() + f.cwiseAbs().maxCoeff();
+  const Real scale =
+      1 + (h.cwiseAbs() * x.cwiseAbs()).cwiseAbs().maxCoeff() + f.cwiseAbs().maxCoeff();
   for (int outer = 0; outer < 3 * k + 3; ++outer) {
     const VectorR w = cols.transpose() * (b - cols * z);
     int best = -1;

@@ -32,9 +32,10 @@ struct Problem {
   }
 };
 
-template <typename DH, typename Df, typename Dl, typename Du, typename DA, typename DlA, typename DuA>
-Problem makeProblem(const DH& H, const Df& f, const Dl& lb, const Du& ub, const DA& A, const DlA& lA,
-                    const DuA& uA) {
+template <typename DH, typename Df, typename Dl, typename Du, typename DA, typename DlA,
+          typename DuA>
+Problem makeProblem(const DH& H, const Df& f, const Dl& lb, const Du& ub, const DA& A,
+                    const DlA& lA, const DuA& uA) {
   Problem p;
   p.H = H.template cast<Real>();
   p.f = f.template cast<Real>();
@@ -71,9 +72,9 @@ Answer readAnswer(const Solver& solver, int m) {
 
 /// The measured values of the documented tests over their allowances.
 struct Verdict {
-  Real primal = 0;          ///< worst violation (or distance to a held side) / τp(‖N‖ + |N|ᵀ|x|)
-  Real stationarity = 0;    ///< max_i |Hx + f + Σ y N|_i / τd·s_i
-  Real sign = 0;            ///< worst wrong-signed |y||N_i| / τd·s_i
+  Real primal = 0;  ///< worst violation (or distance to a held side) / τp(‖N‖ + |N|ᵀ|x|)
+  Real stationarity = 0;  ///< max_i |Hx + f + Σ y N|_i / τd·s_i
+  Real sign = 0;          ///< worst wrong-signed |y||N_i| / τd·s_i
   int worst_constraint = -1;
   Real worst() const { return std::max({primal, stationarity, sign}); }
 };
@@ -85,8 +86,8 @@ inline Real ratioOf(Real measured, Real allowance) {
 }
 
 /// The acceptance tests of mpc::QpStatus, in long double, for tolerances
-/// (tp, td) and the solver's machine epsilon. Complementarity: a constraint with y ≠ 0 must sit at the side
-/// its multiplier's sign names.
+/// (tp, td) and the solver's machine epsilon. Complementarity: a constraint with y ≠ 0 must sit at
+/// the side its multiplier's sign names.
 inline Verdict judge(const Problem& p, const Answer& a, Real tp, Real td, Real epsilon) {
   Verdict v;
   const int n = p.n();
@@ -136,7 +137,8 @@ inline Verdict judge(const Problem& p, const Answer& a, Real tp, Real td, Real e
   for (int c = 0; c < n + m; ++c) {
     const std::vector<int> s = support(c);
     if (y(c) == 0 || s.empty()) continue;
-    if (std::abs(y(c)) * p.normal(c).cwiseAbs().maxCoeff() <= n * epsilon * largest(root(s.front()))) {
+    if (std::abs(y(c)) * p.normal(c).cwiseAbs().maxCoeff() <=
+        n * epsilon * largest(root(s.front()))) {
       y(c) = 0;
     }
   }
@@ -163,9 +165,8 @@ inline Verdict judge(const Problem& p, const Answer& a, Real tp, Real td, Real e
     if (held == 0 && y(c) != 0) held = y(c) > 0 ? 1 : -1;
     if (held != 0) {
       const Real side = lo == hi ? lo : (held > 0 ? hi : lo);
-      excess = std::isfinite(static_cast<double>(side))
-                   ? std::max(excess, std::abs(value - side))
-                   : std::numeric_limits<Real>::infinity();
+      excess = std::isfinite(static_cast<double>(side)) ? std::max(excess, std::abs(value - side))
+                                                        : std::numeric_limits<Real>::infinity();
     }
     const Real pr = ratioOf(excess, allowance);
     if (pr > v.primal) {
@@ -183,7 +184,9 @@ inline Verdict judge(const Problem& p, const Answer& a, Real tp, Real td, Real e
 }
 
 /// ½xᵀHx + fᵀx in long double.
-inline Real objective(const Problem& p, const VectorR& x) { return Real(0.5) * x.dot(p.H * x) + p.f.dot(x); }
+inline Real objective(const Problem& p, const VectorR& x) {
+  return Real(0.5) * x.dot(p.H * x) + p.f.dot(x);
+}
 
 /// Result of enumerating the active sets of a tiny problem.
 struct Enumeration {
@@ -205,7 +208,8 @@ inline double enumerationSize(const Problem& p) {
     const double sides = lo == hi ? 1.0
                                   : (lo > -std::numeric_limits<Real>::infinity() ? 1.0 : 0.0) +
                                         (hi < std::numeric_limits<Real>::infinity() ? 1.0 : 0.0);
-    for (int k = n; k >= 1; --k) ways[static_cast<std::size_t>(k)] += sides * ways[static_cast<std::size_t>(k - 1)];
+    for (int k = n; k >= 1; --k)
+      ways[static_cast<std::size_t>(k)] += sides * ways[static_cast<std::size_t>(k - 1)];
   }
   double total = 0.0;
   for (double w : ways) total += w;

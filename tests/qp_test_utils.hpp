@@ -192,8 +192,9 @@ inline QpData<double> randomFeasibleQp(Rng& rng, const RandomQpOptions& o,
   // Row kinds in a random order: equalities and inequalities interleaved.
   std::vector<int> kinds(static_cast<std::size_t>(m), 0);
   for (int k = 0; k < o.m_eq; ++k) kinds[static_cast<std::size_t>(k)] = 1;
-  for (int k = m - 1; k > 0; --k) std::swap(kinds[static_cast<std::size_t>(k)],
-                                            kinds[static_cast<std::size_t>(rng.integer(0, k))]);
+  for (int k = m - 1; k > 0; --k)
+    std::swap(kinds[static_cast<std::size_t>(k)],
+              kinds[static_cast<std::size_t>(rng.integer(0, k))]);
   for (int k = 0; k < m; ++k) {
     VectorX<double> a = rng.normalVector(n);
     for (int j = 0; j < n; ++j) {
@@ -333,8 +334,8 @@ KktResiduals kktResiduals(const QpData<Scalar>& qp_in, const SolverOutput& out) 
   const VectorX<double>& x = out.x;
   KktResiduals r;
   const VectorX<double> hx = qp.H * x;
-  const VectorX<double> aty = m > 0 ? VectorX<double>(qp.A.transpose() * out.y_rows)
-                                    : VectorX<double>::Zero(n);
+  const VectorX<double> aty =
+      m > 0 ? VectorX<double>(qp.A.transpose() * out.y_rows) : VectorX<double>::Zero(n);
   const VectorX<double> grad = hx + qp.f + out.y_bounds + aty;
   const double term_scale =
       std::max({hx.cwiseAbs().maxCoeff(), qp.f.cwiseAbs().maxCoeff(),

@@ -87,15 +87,16 @@ double tilt(const mpc::AttitudeCommand<Scalar>& c) {
 TEST_CASE("status helpers", "[attitude_map]") {
   // expected: every status has a message and only Success/Limited count as success, because
   // callers branch on succeeded() and log toString().
-  for (const auto s : {AttitudeMapStatus::Success, AttitudeMapStatus::Limited, AttitudeMapStatus::NotRun,
-                       AttitudeMapStatus::InvalidInput, AttitudeMapStatus::InvalidSettings,
-                       AttitudeMapStatus::InvalidCoefficients, AttitudeMapStatus::BelowFreeFall,
-                       AttitudeMapStatus::TooFewSamples, AttitudeMapStatus::DegenerateSamples,
-                       AttitudeMapStatus::NotMonotone}) {
+  for (const auto s : {AttitudeMapStatus::Success, AttitudeMapStatus::Limited,
+                       AttitudeMapStatus::NotRun, AttitudeMapStatus::InvalidInput,
+                       AttitudeMapStatus::InvalidSettings, AttitudeMapStatus::InvalidCoefficients,
+                       AttitudeMapStatus::BelowFreeFall, AttitudeMapStatus::TooFewSamples,
+                       AttitudeMapStatus::DegenerateSamples, AttitudeMapStatus::NotMonotone}) {
     CAPTURE(static_cast<int>(s));
     REQUIRE(mpc::toString(s) != nullptr);
     CHECK(std::string(mpc::toString(s)).size() > 3);
-    CHECK(mpc::succeeded(s) == (s == AttitudeMapStatus::Success || s == AttitudeMapStatus::Limited));
+    CHECK(mpc::succeeded(s) ==
+          (s == AttitudeMapStatus::Success || s == AttitudeMapStatus::Limited));
   }
 }
 
@@ -114,8 +115,8 @@ TEST_CASE("settings validation", "[attitude_map]") {
       case 1: s.mass = -1.0; break;
       case 2: s.mass = std::numeric_limits<double>::quiet_NaN(); break;
       case 3: s.max_tilt = kPi / 2; break;
-      case 4: s.min_thrust = 40.0; break;       // above max
-      case 5: s.max_thrust = 10.0; break;       // below hover m g = 12.75 N
+      case 4: s.min_thrust = 40.0; break;  // above max
+      case 5: s.max_thrust = 10.0; break;  // below hover m g = 12.75 N
       case 6: s.hover_thrust_normalised = 0.0; break;
       case 7: s.gravity = -9.81; break;
       default: s.max_thrust = std::numeric_limits<double>::infinity(); break;
@@ -156,7 +157,8 @@ TEMPLATE_TEST_CASE("exact map: hover", "[attitude_map]", float, double) {
   CHECK(out.yaw == TestType(0));
   CHECK(out.thrust == Approx(s.mass * s.gravity).epsilon(1e-6));
   CHECK(out.thrust_normalised == Approx(s.hover_thrust_normalised).epsilon(1e-6));
-  CHECK(out.attitude.angularDistance(Eigen::Quaternion<TestType>::Identity()) == Approx(0).margin(1e-6));
+  CHECK(out.attitude.angularDistance(Eigen::Quaternion<TestType>::Identity()) ==
+        Approx(0).margin(1e-6));
   CHECK_FALSE(out.limited);
 }
 
@@ -205,8 +207,7 @@ TEMPLATE_TEST_CASE("exact map: random round trip through the rigid-body model", 
   const unsigned seed = GENERATE(1u, 7u, 42u, 2024u);
   CAPTURE(seed);
   std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> horizontal(-3.0, 3.0), vertical(-3.0, 3.0),
-      yaw(-4.0, 4.0);
+  std::uniform_real_distribution<double> horizontal(-3.0, 3.0), vertical(-3.0, 3.0), yaw(-4.0, 4.0);
   const auto s = testSettings<TestType>();
   const mpc::AttitudeThrustMap<TestType> map(s);
   for (int i = 0; i < 50; ++i) {
@@ -227,7 +228,8 @@ TEMPLATE_TEST_CASE("exact map: random round trip through the rigid-body model", 
                    s.mass * (a.template cast<double>() + kG * Eigen::Vector3d::UnitZ()).norm()) <
           1e-4);
     // the quaternion field matches the Euler angles (independent rotation matrices)
-    const Eigen::Matrix3d r = rotZ(double(out.yaw)) * rotY(double(out.pitch)) * rotX(double(out.roll));
+    const Eigen::Matrix3d r =
+        rotZ(double(out.yaw)) * rotY(double(out.pitch)) * rotX(double(out.roll));
     CHECK((out.attitude.toRotationMatrix().template cast<double>() - r).norm() < 1e-5);
   }
 }
@@ -266,11 +268,13 @@ TEST_CASE("exact map: near-identity and zero-horizontal inputs", "[attitude_map]
   mpc::AttitudeCommand<double> out;
   SECTION("tilt of 1e-8 rad") {
     const double theta = 1e-8;
-    REQUIRE(map.exact(Eigen::Vector3d(kG * std::tan(theta), 0, 0), out) == AttitudeMapStatus::Success);
+    REQUIRE(map.exact(Eigen::Vector3d(kG * std::tan(theta), 0, 0), out) ==
+            AttitudeMapStatus::Success);
     // expected: pitch 1e-8 to full relative precision, because atan2 has no cancellation here.
     CHECK(out.pitch == Approx(theta).epsilon(1e-9));
     CHECK(out.roll == 0.0);
-    REQUIRE(map.exact(Eigen::Vector3d(0, -kG * std::tan(theta), 0), out) == AttitudeMapStatus::Success);
+    REQUIRE(map.exact(Eigen::Vector3d(0, -kG * std::tan(theta), 0), out) ==
+            AttitudeMapStatus::Success);
     CHECK(out.roll == Approx(theta).epsilon(1e-9));  // -y acceleration -> positive roll
     CHECK(out.pitch == 0.0);
   }
@@ -322,7 +326,8 @@ TEST_CASE("exact map: limits keep the vertical component first", "[attitude_map]
     // expected: level at max thrust, because no thrust is left for the horizontal part.
     CHECK(out.thrust == Approx(s.max_thrust));
     CHECK(out.pitch == Approx(0).margin(1e-15));
-    CHECK(out.thrust_normalised == Approx(s.hover_thrust_normalised * s.max_thrust / (s.mass * kG)));
+    CHECK(out.thrust_normalised ==
+          Approx(s.hover_thrust_normalised * s.max_thrust / (s.mass * kG)));
     // expected: normalised thrust clipped to 1, because 0.8 * 30 N / 12.75 N = 1.88 is beyond
     // the actuator range (PX4 convention).
     auto strong_hover = s;
@@ -336,7 +341,8 @@ TEST_CASE("exact map: limits keep the vertical component first", "[attitude_map]
     mpc::AttitudeCommand<double> out;
     REQUIRE(map.exact(Eigen::Vector3d(1.0, 0, -9.7), out) == AttitudeMapStatus::Limited);
     // expected: t_z raised to min_thrust and tilt at most max_tilt, because min_thrust <= t_z.
-    CHECK(out.thrust * std::cos(out.roll) * std::cos(out.pitch) == Approx(s.min_thrust).epsilon(1e-12));
+    CHECK(out.thrust * std::cos(out.roll) * std::cos(out.pitch) ==
+          Approx(s.min_thrust).epsilon(1e-12));
     CHECK(tilt(out) <= s.max_tilt + 1e-12);
   }
   SECTION("random large commands respect every limit") {
@@ -512,7 +518,8 @@ TEST_CASE("affine map: small-angle limit of the exact map", "[attitude_map][affi
     CHECK(map.affine(Eigen::Vector3d(0, 0, -kG - 0.1), c, out) == AttitudeMapStatus::BelowFreeFall);
     CHECK(out.thrust == s.min_thrust);
     CHECK(out.pitch == 0.0);
-    CHECK(map.affine(Eigen::Vector3d(std::nan(""), 0, 0), c, out) == AttitudeMapStatus::InvalidInput);
+    CHECK(map.affine(Eigen::Vector3d(std::nan(""), 0, 0), c, out) ==
+          AttitudeMapStatus::InvalidInput);
     CHECK(allFinite(out));
     auto bad = c;
     bad.m_z = 0.0;
@@ -558,7 +565,8 @@ SyntheticLog makeLog(const mpc::AffineCoefficients<double>& c, int k, double noi
   for (int i = 0; i < k; ++i) {
     const double roll = angle(rng), pitch = angle(rng), psi = yaw(rng), t = thrust(rng);
     const Eigen::Vector3d heading =
-        Eigen::Vector3d(c.m_x * pitch + c.c_x, c.m_y * roll + c.c_y, c.m_z * t + c.c_z) + draw3(n, rng);
+        Eigen::Vector3d(c.m_x * pitch + c.c_x, c.m_y * roll + c.c_y, c.m_z * t + c.c_z) +
+        draw3(n, rng);
     log.attitudes.row(i) << roll, pitch, psi;
     log.thrusts(i) = t;
     log.accelerations.row(i) = (rotZ(psi) * heading).transpose();
@@ -584,7 +592,8 @@ TEST_CASE("affine fit", "[attitude_map][fit]") {
     const double sigma = 0.05;
     const auto log = makeLog(truth, k, sigma, seed);
     mpc::AffineFit<double> fit;
-    REQUIRE(mpc::fitAffine(log.attitudes, log.thrusts, log.accelerations, fit) == AttitudeMapStatus::Success);
+    REQUIRE(mpc::fitAffine(log.attitudes, log.thrusts, log.accelerations, fit) ==
+            AttitudeMapStatus::Success);
     CHECK(fit.status == AttitudeMapStatus::Success);
     CHECK(fit.samples == k);
     // Tolerance: 6 standard errors of an OLS slope, sigma / (sqrt(k) std(x)); std of U(-a, a)
@@ -622,7 +631,8 @@ TEST_CASE("affine fit", "[attitude_map][fit]") {
     for (int i = 0; i < k; ++i) {
       att.row(i) << angle(rng), angle(rng), 0.0;
       t(i) = thrust(rng);
-      acc.row(i) = mpc::detail::rigidBodyAcceleration(att(i, 0), att(i, 1), 0.0, t(i), 1.3, kG).transpose();
+      acc.row(i) =
+          mpc::detail::rigidBodyAcceleration(att(i, 0), att(i, 1), 0.0, t(i), 1.3, kG).transpose();
     }
     mpc::AffineFit<double> fit;
     REQUIRE(mpc::fitAffine(att, t, acc, fit) == AttitudeMapStatus::Success);
@@ -634,22 +644,25 @@ TEST_CASE("affine fit", "[attitude_map][fit]") {
     const auto log = makeLog(truth, 50, 0.05, 8u);
     mpc::AffineFit<double> fit;
     // expected: TooFewSamples, because two points leave no residual to judge the fit by.
-    CHECK(mpc::fitAffine(log.attitudes.topRows(2), log.thrusts.head(2), log.accelerations.topRows(2), fit) ==
-          AttitudeMapStatus::TooFewSamples);
+    CHECK(mpc::fitAffine(log.attitudes.topRows(2), log.thrusts.head(2),
+                         log.accelerations.topRows(2), fit) == AttitudeMapStatus::TooFewSamples);
     CHECK(fit.status == AttitudeMapStatus::TooFewSamples);
-    CHECK(mpc::fitAffine(log.attitudes.topRows(0), log.thrusts.head(0), log.accelerations.topRows(0), fit) ==
-          AttitudeMapStatus::TooFewSamples);
+    CHECK(mpc::fitAffine(log.attitudes.topRows(0), log.thrusts.head(0),
+                         log.accelerations.topRows(0), fit) == AttitudeMapStatus::TooFewSamples);
     // expected: DegenerateSamples, because a constant pitch (collinear design) fixes no slope.
     Eigen::MatrixXd att = log.attitudes;
     att.col(1).setConstant(0.1);
-    CHECK(mpc::fitAffine(att, log.thrusts, log.accelerations, fit) == AttitudeMapStatus::DegenerateSamples);
+    CHECK(mpc::fitAffine(att, log.thrusts, log.accelerations, fit) ==
+          AttitudeMapStatus::DegenerateSamples);
     CHECK(fit.residual_rms.isZero());
     att = log.attitudes;
     att.col(0).setZero();
-    CHECK(mpc::fitAffine(att, log.thrusts, log.accelerations, fit) == AttitudeMapStatus::DegenerateSamples);
+    CHECK(mpc::fitAffine(att, log.thrusts, log.accelerations, fit) ==
+          AttitudeMapStatus::DegenerateSamples);
     Eigen::VectorXd t = log.thrusts;
     t.setConstant(12.0);
-    CHECK(mpc::fitAffine(log.attitudes, t, log.accelerations, fit) == AttitudeMapStatus::DegenerateSamples);
+    CHECK(mpc::fitAffine(log.attitudes, t, log.accelerations, fit) ==
+          AttitudeMapStatus::DegenerateSamples);
     // expected: InvalidInput for mismatched sizes or a NaN sample.
     CHECK(mpc::fitAffine(log.attitudes, log.thrusts.head(49), log.accelerations, fit) ==
           AttitudeMapStatus::InvalidInput);
@@ -707,7 +720,8 @@ TEST_CASE("piecewise-linear thrust fit", "[attitude_map][fit]") {
     CHECK(pw.residual_rms < 0.25 * line.residual_rms(2));
     for (double x = 2.5; x < 17.5; x += 0.5) {
       CAPTURE(x);
-      CHECK(std::abs(mpc::detail::piecewiseLinear(pw.curve.thrust, pw.curve.acceleration, pw.curve.count, x) -
+      CHECK(std::abs(mpc::detail::piecewiseLinear(pw.curve.thrust, pw.curve.acceleration,
+                                                  pw.curve.count, x) -
                      trueCurve(x)) < 0.05);
     }
     // the affine map inverts the curve
@@ -801,7 +815,8 @@ TEST_CASE("NED/FRD conversion", "[attitude_map][ned]") {
 
   SECTION("hover") {
     REQUIRE(map.exact(Eigen::Vector3d::Zero(), cmd) == AttitudeMapStatus::Success);
-    REQUIRE(mpc::toNedFrd(map, cmd, ned, mpc::WorldFrame::NorthWestUp) == AttitudeMapStatus::Success);
+    REQUIRE(mpc::toNedFrd(map, cmd, ned, mpc::WorldFrame::NorthWestUp) ==
+            AttitudeMapStatus::Success);
     // expected: identity quaternion, because a level NWU vehicle facing north is level in NED.
     CHECK(ned.attitude.angularDistance(Eigen::Quaterniond::Identity()) < 1e-12);
     CHECK(ned.attitude.w() > 0.0);
@@ -819,7 +834,8 @@ TEST_CASE("NED/FRD conversion", "[attitude_map][ned]") {
   }
   SECTION("pure pitch (forward acceleration)") {
     REQUIRE(map.exact(Eigen::Vector3d(3.0, 0, 0), cmd) == AttitudeMapStatus::Success);
-    REQUIRE(mpc::toNedFrd(map, cmd, ned, mpc::WorldFrame::NorthWestUp) == AttitudeMapStatus::Success);
+    REQUIRE(mpc::toNedFrd(map, cmd, ned, mpc::WorldFrame::NorthWestUp) ==
+            AttitudeMapStatus::Success);
     // expected: NED pitch = -theta (nose down), because accelerating forward tips the nose down
     // and FRD pitch is positive nose up.
     CHECK(ned.pitch == Approx(-std::atan(3.0 / kG)));
@@ -856,7 +872,8 @@ TEST_CASE("NED/FRD conversion", "[attitude_map][ned]") {
   SECTION("NaN command") {
     cmd.roll = std::numeric_limits<double>::quiet_NaN();
     cmd.yaw = 0.3;
-    REQUIRE(mpc::toNedFrd(map, cmd, ned, mpc::WorldFrame::NorthWestUp) == AttitudeMapStatus::InvalidInput);
+    REQUIRE(mpc::toNedFrd(map, cmd, ned, mpc::WorldFrame::NorthWestUp) ==
+            AttitudeMapStatus::InvalidInput);
     // expected: level at the given yaw with hover thrust, the map's usual fallback.
     CHECK(ned.attitude.coeffs().allFinite());
     CHECK(ned.roll == 0.0);

@@ -95,8 +95,7 @@ void checkCostDerivatives(unsigned seed) {
       VectorX ei = zero, ej = zero;
       ei(i) = 1.0;
       ej(jj) = 1.0;
-      const double fd =
-          (c.j(ei + ej) - c.j(ei - ej) - c.j(-ei + ej) + c.j(-ei - ej)) / 4.0;
+      const double fd = (c.j(ei + ej) - c.j(ei - ej) - c.j(-ei + ej) + c.j(-ei - ej)) / 4.0;
       worst = std::max(worst, std::abs(fd - hessian(i, jj)));
     }
     CAPTURE(worst, scale);
@@ -155,8 +154,8 @@ void checkCostDerivatives(unsigned seed) {
 
 }  // namespace
 
-TEMPLATE_TEST_CASE_SIG("cost: H and f are the derivatives of the paper's J", "[cost]",
-                       ((int N), N), 1, 2, 7, 20, 100) {
+TEMPLATE_TEST_CASE_SIG("cost: H and f are the derivatives of the paper's J", "[cost]", ((int N), N),
+                       1, 2, 7, 20, 100) {
   checkCostDerivatives<N>(2000u + static_cast<unsigned>(N));
 }
 
@@ -195,11 +194,11 @@ TEMPLATE_TEST_CASE_SIG("cost: full (non-diagonal) Q, R, S", "[cost]", ((int N), 
   CHECK(worst_h <= 1e-9 * (1.0 + hessian.cwiseAbs().maxCoeff()));
   CHECK(worst_f <= 1e-9 * (1.0 + f.cwiseAbs().maxCoeff()));
   const VectorX u = plantest::randomVector(rng, n, 1.0);
-  CHECK(0.5 * u.dot(hessian * u) + f.dot(u) + j(VectorX::Zero(n)) ==
-        Approx(j(u)).epsilon(1e-10));
+  CHECK(0.5 * u.dot(hessian * u) + f.dot(u) + j(VectorX::Zero(n)) == Approx(j(u)).epsilon(1e-10));
 }
 
-TEST_CASE("cost: the planner minimises J with the Δu term against its last command", "[cost][planner]") {
+TEST_CASE("cost: the planner minimises J with the Δu term against its last command",
+          "[cost][planner]") {
   // Loose bounds and no obstacles: the step QP is unconstrained, so the plan
   // must zero the gradient of the paper's J built with u_prev = the command
   // the planner returned on the previous step (and u_prev = 0 after reset()).
@@ -223,11 +222,11 @@ TEST_CASE("cost: the planner minimises J with the Δu term against its last comm
       VectorX e = VectorX::Zero(3 * N);
       e(i) = 1.0;
       const double gp = plantest::paperCostDiagonal(x0, u + e, ref, up, config.tracking_weight,
-                                                    config.input_weight,
-                                                    config.input_change_weight, config.sampling_time);
+                                                    config.input_weight, config.input_change_weight,
+                                                    config.sampling_time);
       const double gm = plantest::paperCostDiagonal(x0, u - e, ref, up, config.tracking_weight,
-                                                    config.input_weight,
-                                                    config.input_change_weight, config.sampling_time);
+                                                    config.input_weight, config.input_change_weight,
+                                                    config.sampling_time);
       worst = std::max(worst, std::abs(gp - gm) / 2.0);
     }
     return worst;

@@ -85,17 +85,24 @@ std::string stem(std::string label) {
   return label;
 }
 
-const std::vector<std::string> metric_keys{
-    "rmse",        "rmse_after_takeoff",
-    "max_error",   "min_obstacle_distance",
-    "min_obstacle_distance_between_samples", "min_obstacle_distance_continuous",
-    "max_abs_u",   "jerk_sum",
-    "max_du",      "aps_resets",
-    "aps_reset_steps", "obstacle_steps",
-    "fallbacks",   "qp_iterations_max",
-    "solve_us_median", "solve_us_max"};
-const std::set<std::string> optional_keys{"label", "scenario", "preset", "plant",  "policy",
-                                          "horizon", "rate_hz", "seed",  "smoothing"};
+const std::vector<std::string> metric_keys{"rmse",
+                                           "rmse_after_takeoff",
+                                           "max_error",
+                                           "min_obstacle_distance",
+                                           "min_obstacle_distance_between_samples",
+                                           "min_obstacle_distance_continuous",
+                                           "max_abs_u",
+                                           "jerk_sum",
+                                           "max_du",
+                                           "aps_resets",
+                                           "aps_reset_steps",
+                                           "obstacle_steps",
+                                           "fallbacks",
+                                           "qp_iterations_max",
+                                           "solve_us_median",
+                                           "solve_us_max"};
+const std::set<std::string> optional_keys{"label",   "scenario", "preset", "plant",    "policy",
+                                          "horizon", "rate_hz",  "seed",   "smoothing"};
 
 /// Equal to 1e-9 relative (and exactly, for zero).
 void checkNumber(const json& value, double expected, const std::string& key) {
@@ -121,9 +128,9 @@ void checkJson(const json& j, const mpc::sim::RunResult& run, const mpc::sim::Ru
   }
   for (const auto& item : j.items()) {
     CAPTURE(item.key());
-    const bool known = optional_keys.count(item.key()) > 0 ||
-                       std::find(metric_keys.begin(), metric_keys.end(), item.key()) !=
-                           metric_keys.end();
+    const bool known =
+        optional_keys.count(item.key()) > 0 ||
+        std::find(metric_keys.begin(), metric_keys.end(), item.key()) != metric_keys.end();
     CHECK(known);
   }
   const auto& m = run.metrics;
@@ -142,8 +149,7 @@ void checkJson(const json& j, const mpc::sim::RunResult& run, const mpc::sim::Ru
   checkNumber(j.at("max_error"), m.max_error, "max_error");
   checkDistances(j.at("min_obstacle_distance"), m.min_obstacle_distance, "min_obstacle_distance");
   checkDistances(j.at("min_obstacle_distance_between_samples"),
-                 m.min_obstacle_distance_between_samples,
-                 "min_obstacle_distance_between_samples");
+                 m.min_obstacle_distance_between_samples, "min_obstacle_distance_between_samples");
   checkDistances(j.at("min_obstacle_distance_continuous"), m.min_obstacle_distance_continuous,
                  "min_obstacle_distance_continuous");
   checkNumber(j.at("max_abs_u"), m.max_abs_u, "max_abs_u");
@@ -195,9 +201,9 @@ void checkScenario(const std::string& name, const std::string& extra_args,
   TempDir dir;
   REQUIRE(!dir.path.empty());
   const fs::path out = dir.path / "out";
-  const Outcome o = runExample("--scenario " + quote(name) + " --out " + quote(out.string()) +
-                                   " --no-plots " + extra_args,
-                               dir.path);
+  const Outcome o = runExample(
+      "--scenario " + quote(name) + " --out " + quote(out.string()) + " --no-plots " + extra_args,
+      dir.path);
   CAPTURE(o.out, o.err);
   REQUIRE(o.exit_code == 0);
 
@@ -243,8 +249,7 @@ TEST_CASE("lemniscate example: the options reach the harness", "[example]") {
     options.policy = mpc::ObstacleRowPolicy::FirstCollision;
     options.activation_margin = 0.1;
     checkScenario("obstacle",
-                  "--plant rigid-body --horizon 10 --policy first-collision --margin 0.1",
-                  options);
+                  "--plant rigid-body --horizon 10 --policy first-collision --margin 0.1", options);
   }
   SECTION("the paper preset") {
     mpc::sim::RunOptions options;
@@ -280,27 +285,25 @@ TEST_CASE("lemniscate example: --help lists the options", "[example]") {
   REQUIRE(!dir.path.empty());
   const Outcome o = runExample("--help", dir.path);
   CHECK(o.exit_code == 0);
-  for (const char* option : {"--scenario", "--out", "--preset", "--plant", "--policy", "--kick",
-                             "--steps", "--rate", "--clearance", "--horizon", "--seed",
-                             "--margin", "--no-plots"}) {
+  for (const char* option :
+       {"--scenario", "--out", "--preset", "--plant", "--policy", "--kick", "--steps", "--rate",
+        "--clearance", "--horizon", "--seed", "--margin", "--no-plots"}) {
     CAPTURE(option);
     CHECK(o.out.find(option) != std::string::npos);
   }
 }
 
 TEST_CASE("lemniscate example: bad options fail with a message", "[example]") {
-  const std::string args = GENERATE(as<std::string>{}, "--no-such-option", "--horizon 13",
-                                    "--horizon ten", "--plant foo", "--policy sometimes",
-                                    "--scenario nope", "--margin -1", "--preset nope",
-                                    "--kick 3:1,2", "--kick x:1,2,3", "--kick 3:1,2,3,4",
-                                    "--kick -1:0,0,0", "--kick 3:nan,0,0", "--steps 0",
-                                    "--clearance sometimes", "--rate 0", "--rate -5",
-                                    "extra-argument");
+  const std::string args = GENERATE(
+      as<std::string>{}, "--no-such-option", "--horizon 13", "--horizon ten", "--plant foo",
+      "--policy sometimes", "--scenario nope", "--margin -1", "--preset nope", "--kick 3:1,2",
+      "--kick x:1,2,3", "--kick 3:1,2,3,4", "--kick -1:0,0,0", "--kick 3:nan,0,0", "--steps 0",
+      "--clearance sometimes", "--rate 0", "--rate -5", "extra-argument");
   CAPTURE(args);
   TempDir dir;
   REQUIRE(!dir.path.empty());
-  const Outcome o = runExample(args + " --no-plots --out " + quote((dir.path / "out").string()),
-                               dir.path);
+  const Outcome o =
+      runExample(args + " --no-plots --out " + quote((dir.path / "out").string()), dir.path);
   CAPTURE(o.out, o.err);
   CHECK(o.exit_code != 0);
   CHECK_FALSE(o.err.empty());

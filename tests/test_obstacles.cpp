@@ -227,7 +227,8 @@ void checkRowReconstruction(const StraightLine& line, int k, const Position& poi
   const double h = line.config.sampling_time;
   const Position centre = obstacle.centre + i * h * obstacle.velocity;
   Position n;
-  mpc::tangentNormal<double>(point, centre, Position(res.smoothing.fed_state.head<3>() - centre), n);
+  mpc::tangentNormal<double>(point, centre, Position(res.smoothing.fed_state.head<3>() - centre),
+                             n);
   const Eigen::VectorXd zero = Eigen::VectorXd::Zero(3 * kN);
   const Position free = plantest::rollStates(res.smoothing.fed_state, zero, h).col(i - 1).head<3>();
   double worst = 0.0;
@@ -245,7 +246,8 @@ void checkRowReconstruction(const StraightLine& line, int k, const Position& poi
 
 }  // namespace
 
-TEST_CASE("obstacles: a colliding ŷ[j|k−1] gives a row on sample j−1 of step k", "[obstacles][planner]") {
+TEST_CASE("obstacles: a colliding ŷ[j|k−1] gives a row on sample j−1 of step k",
+          "[obstacles][planner]") {
   const int j = GENERATE(2, 3, 5, 8, kN);
   CAPTURE(j);
   StraightLine line;
@@ -276,7 +278,8 @@ TEST_CASE("obstacles: a colliding ŷ[j|k−1] gives a row on sample j−1 of ste
   checkRowReconstruction(line, 0, line.planned(j), sphere(centre, r));
 }
 
-TEST_CASE("obstacles: the previous plan's last sample is extrapolated for sample N", "[obstacles][planner]") {
+TEST_CASE("obstacles: the previous plan's last sample is extrapolated for sample N",
+          "[obstacles][planner]") {
   StraightLine line;
   line.firstStep();
   // Same absolute time as current sample N: ŷ[N|k−1] + h·v̂[N|k−1] = (0.2(N+1), 0, 1).
@@ -291,7 +294,8 @@ TEST_CASE("obstacles: the previous plan's last sample is extrapolated for sample
   CHECK(line.now(kN)(1) == Approx(0.02 - 0.05).margin(1e-7));
 }
 
-TEST_CASE("obstacles: previous sample 1 is the current position and gets no row", "[obstacles][planner]") {
+TEST_CASE("obstacles: previous sample 1 is the current position and gets no row",
+          "[obstacles][planner]") {
   StraightLine line;
   line.firstStep();
   // ŷ[1|k−1] is the fed position itself (index 0 of step k, which no input
@@ -302,7 +306,8 @@ TEST_CASE("obstacles: previous sample 1 is the current position and gets no row"
   CHECK(line.planner->result().num_rows == 0);
 }
 
-TEST_CASE("obstacles: first step linearises at the unforced prediction C A^i x₀", "[obstacles][planner]") {
+TEST_CASE("obstacles: first step linearises at the unforced prediction C A^i x₀",
+          "[obstacles][planner]") {
   StraightLine line;
   // Unforced: sample i at x₀ + i h v = (0.2 i, 0, 1). A sphere at sample 5's.
   const Position centre(1.0, 0.02, 1.0);
@@ -317,8 +322,8 @@ TEST_CASE("obstacles: first step linearises at the unforced prediction C A^i x�
 }
 
 TEST_CASE("obstacles: every-collision and first-collision row sets", "[obstacles][planner]") {
-  const auto policy = GENERATE(mpc::ObstacleRowPolicy::EveryCollision,
-                               mpc::ObstacleRowPolicy::FirstCollision);
+  const auto policy =
+      GENERATE(mpc::ObstacleRowPolicy::EveryCollision, mpc::ObstacleRowPolicy::FirstCollision);
   INFO("policy " << mpc::toString(policy));
   StraightLine line(policy);
   line.firstStep();
@@ -353,7 +358,8 @@ TEST_CASE("obstacles: every-collision and first-collision row sets", "[obstacles
   }
 }
 
-TEST_CASE("obstacles: a moving obstacle is linearised at its centre at that sample", "[obstacles][planner]") {
+TEST_CASE("obstacles: a moving obstacle is linearised at its centre at that sample",
+          "[obstacles][planner]") {
   StraightLine line;
   line.firstStep();
   const double h = line.config.sampling_time;
@@ -377,7 +383,8 @@ TEST_CASE("obstacles: a moving obstacle is linearised at its centre at that samp
   CHECK(line.planner->obstacleCentre(0) == c);
 }
 
-TEST_CASE("obstacles: linearisation point at the centre (d = 0) pushes along the fed offset", "[obstacles][planner]") {
+TEST_CASE("obstacles: linearisation point at the centre (d = 0) pushes along the fed offset",
+          "[obstacles][planner]") {
   StraightLine line;
   line.firstStep();
   const Position centre = line.planned(5);  // exactly on ŷ[5|0]
@@ -398,7 +405,8 @@ TEST_CASE("obstacles: linearisation point at the centre (d = 0) pushes along the
          status == mpc::PlannerStatus::RefinementBudgetExhausted));
 }
 
-TEST_CASE("obstacles: several obstacles give rows tagged with their index", "[obstacles][planner]") {
+TEST_CASE("obstacles: several obstacles give rows tagged with their index",
+          "[obstacles][planner]") {
   StraightLine line;
   line.firstStep();
   const std::vector<mpc::Obstacle<double>> obs{
@@ -425,7 +433,8 @@ TEST_CASE("obstacles: the path bound never exceeds the path's distance, and R ke
     Vector3 u = plantest::randomVector(rng, 3, 1.0);
     u *= input_limit * plantest::uniform(rng, 0.0, 1.0) / std::max(u.norm(), 1e-12);
     const Vector3 centre = plantest::randomVector(rng, 3, 1.0);
-    const Vector3 centre_velocity = trial % 2 ? plantest::randomVector(rng, 3, 1.0) : Vector3::Zero();
+    const Vector3 centre_velocity =
+        trial % 2 ? plantest::randomVector(rng, 3, 1.0) : Vector3::Zero();
     // Relative to the moving centre: a(τ) = (p − O) + (v − v_O)τ + ½uτ².
     const auto at = [&](double tau) -> Vector3 {
       return p - centre + (v - centre_velocity) * tau + 0.5 * tau * tau * u;
@@ -488,8 +497,8 @@ TEST_CASE("obstacles: with continuous clearance a row enforces the inflated radi
     const Vector3 u = res.planned_inputs.col(i);
     for (int s = 0; s <= 100; ++s) {
       const double tau = h * s / 100.0;
-      dense = std::min(dense,
-                       (x.head<3>() + tau * x.tail<3>() + 0.5 * tau * tau * u - centre).norm());
+      dense =
+          std::min(dense, (x.head<3>() + tau * x.tail<3>() + 0.5 * tau * tau * u - centre).norm());
     }
     x = plantest::integrate<double>(x, u, h);
   }

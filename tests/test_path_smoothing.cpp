@@ -162,7 +162,8 @@ TEST_CASE("path smoothing: the planner's APS selection (result().smoothing)", "[
   }
 }
 
-TEST_CASE("path smoothing: the planner's error is ‖ȳ[k] − ŷ[1|k−1]‖ of its own last plan", "[aps][planner]") {
+TEST_CASE("path smoothing: the planner's error is ‖ȳ[k] − ŷ[1|k−1]‖ of its own last plan",
+          "[aps][planner]") {
   // A moving vehicle: the error is computed here from the previous
   // result's first predicted position and must match bit for bit, and the
   // choice must follow it (≥ ē measured, < ē prediction) on every step.
@@ -173,8 +174,8 @@ TEST_CASE("path smoothing: the planner's error is ‖ȳ[k] − ŷ[1|k−1]‖ of
   State measured = state(0.1, -0.2, 0.5, 0.3, 0.0, 0.1);
   int fed_prediction = 0, resets = 0;
   for (int k = 0; k < 40; ++k) {
-    const auto ref = plantest::straightReference<kN>(Vector3(0, 0, 0.5), Vector3(0.5, 0.2, 0),
-                                                     0.2, 0.2 * k);
+    const auto ref =
+        plantest::straightReference<kN>(Vector3(0, 0, 0.5), Vector3(0.5, 0.2, 0), 0.2, 0.2 * k);
     State expected_prediction = State::Zero();
     const bool first = k == 0;
     if (!first) expected_prediction = planner->result().predicted_states.col(0);
@@ -212,7 +213,8 @@ TEST_CASE("path smoothing: the planner's error is ‖ȳ[k] − ŷ[1|k−1]‖ of
   }
 }
 
-TEST_CASE("path smoothing: near a sphere the planner feeds the measurement", "[aps][planner][obstacles]") {
+TEST_CASE("path smoothing: near a sphere the planner feeds the measurement",
+          "[aps][planner][obstacles]") {
   // At rest at the origin, reference there, a sphere of radius 0.25 whose
   // centre is placed so that the measured position is just inside or just
   // outside radius + activation_margin (0.30 m; at rest no travel is added).

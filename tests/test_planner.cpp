@@ -229,15 +229,15 @@ TEST_CASE("planner: setObstacles refuses bad sets and keeps the old one", "[plan
   CHECK(planner->step(start(), lemniscateReference(0)) == mpc::PlannerStatus::Success);
 
   // Accepted: exactly MaxObstacles, a std::array, and the empty set.
-  CHECK(planner->setObstacles(std::vector<mpc::Obstacle<double>>(Planner20::max_obstacles,
-                                                                 paperObstacle())) ==
-        mpc::PlannerSetupStatus::Success);
+  CHECK(planner->setObstacles(std::vector<mpc::Obstacle<double>>(
+            Planner20::max_obstacles, paperObstacle())) == mpc::PlannerSetupStatus::Success);
   CHECK(planner->numObstacles() == Planner20::max_obstacles);
   std::array<mpc::Obstacle<double>, 2> two{paperObstacle(), paperObstacle()};
   two[1].centre = Vector3(1, 1, 1);
   CHECK(planner->setObstacles(two) == mpc::PlannerSetupStatus::Success);
   CHECK(planner->numObstacles() == 2);
-  CHECK(planner->setObstacles(std::vector<mpc::Obstacle<double>>{}) == mpc::PlannerSetupStatus::Success);
+  CHECK(planner->setObstacles(std::vector<mpc::Obstacle<double>>{}) ==
+        mpc::PlannerSetupStatus::Success);
   CHECK(planner->numObstacles() == 0);
 }
 
@@ -246,10 +246,10 @@ TEST_CASE("planner: the vehicle inside an obstacle", "[planner][bad-input]") {
   const Config config = planner->config();
   REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<double>>{paperObstacle()}) ==
           mpc::PlannerSetupStatus::Success);
-  const Vector6 x = GENERATE(
-      Vector6((Vector6() << 0, 0, 0.75, 0, 0, 0).finished()),        // at the centre, at rest
-      Vector6((Vector6() << 0.1, -0.1, 0.7, 0.5, 0.5, 0).finished()),  // inside, moving
-      Vector6((Vector6() << 0.0, 0.0, 0.55, 0, 0, 1.0).finished()));  // inside, climbing
+  const Vector6 x =
+      GENERATE(Vector6((Vector6() << 0, 0, 0.75, 0, 0, 0).finished()),  // at the centre, at rest
+               Vector6((Vector6() << 0.1, -0.1, 0.7, 0.5, 0.5, 0).finished()),  // inside, moving
+               Vector6((Vector6() << 0.0, 0.0, 0.55, 0, 0, 1.0).finished()));   // inside, climbing
   CAPTURE(x.transpose());
   for (int k = 0; k < 3; ++k) {
     const auto status = planner->step(x, lemniscateReference(k));
@@ -281,7 +281,11 @@ TEST_CASE("planner: invalid configurations", "[planner][config]") {
       {"R Inf", [](Config& c) { c.input_weight(2) = kInf; }, mpc::ConfigIssue::InputWeight},
       {"S < 0", [](Config& c) { c.input_change_weight(0) = -0.005; },
        mpc::ConfigIssue::InputChangeWeight},
-      {"inverted bounds", [](Config& c) { c.input_lower(0) = 1.0; c.input_upper(0) = -1.0; },
+      {"inverted bounds",
+       [](Config& c) {
+         c.input_lower(0) = 1.0;
+         c.input_upper(0) = -1.0;
+       },
        mpc::ConfigIssue::InputBounds},
       {"NaN bound", [](Config& c) { c.input_upper(1) = kNaN; }, mpc::ConfigIssue::InputBounds},
       {"infinite bound", [](Config& c) { c.input_lower(2) = -kInf; },
@@ -299,11 +303,13 @@ TEST_CASE("planner: invalid configurations", "[planner][config]") {
        mpc::ConfigIssue::Fallbacks},
       // Q = S = 0 leaves H = 2R = diag(2e-13, 2, 2): condition 1e13, above the
       // solver's 1e12 limit, though every weight is individually valid.
-      {"H ill-conditioned", [](Config& c) {
+      {"H ill-conditioned",
+       [](Config& c) {
          c.tracking_weight.setZero();
          c.input_change_weight.setZero();
          c.input_weight = Vector3(1e-13, 1.0, 1.0);
-       }, mpc::ConfigIssue::Hessian},
+       },
+       mpc::ConfigIssue::Hessian},
   };
   for (const auto& bad : cases) {
     INFO(bad.what);
@@ -351,7 +357,8 @@ TEST_CASE("planner: invalid config whose bounds exclude zero still returns a bou
   }
 }
 
-TEST_CASE("planner: setWeightMatrices with the diagonal weights gives the same plan", "[planner][weights]") {
+TEST_CASE("planner: setWeightMatrices with the diagonal weights gives the same plan",
+          "[planner][weights]") {
   constexpr int n = 3 * kN;
   auto diagonal = std::make_unique<Planner20>();
   auto full = std::make_unique<Planner20>();
@@ -363,8 +370,7 @@ TEST_CASE("planner: setWeightMatrices with the diagonal weights gives the same p
     s(i, i) = c.input_change_weight(i % 3);
   }
   REQUIRE(full->setWeightMatrices(q, r, s) == mpc::PlannerSetupStatus::Success);
-  CHECK((MatrixX(full->hessian()) - MatrixX(diagonal->hessian())).cwiseAbs().maxCoeff() <
-        1e-12);
+  CHECK((MatrixX(full->hessian()) - MatrixX(diagonal->hessian())).cwiseAbs().maxCoeff() < 1e-12);
   for (auto* p : {diagonal.get(), full.get()}) {
     REQUIRE(p->setObstacles(std::vector<mpc::Obstacle<double>>{paperObstacle()}) ==
             mpc::PlannerSetupStatus::Success);
@@ -396,7 +402,8 @@ TEST_CASE("planner: setWeightMatrices with the diagonal weights gives the same p
   }
 }
 
-TEST_CASE("planner: setWeightMatrices refuses bad matrices and keeps the old weights", "[planner][weights]") {
+TEST_CASE("planner: setWeightMatrices refuses bad matrices and keeps the old weights",
+          "[planner][weights]") {
   constexpr int n = 3 * kN;
   const MatrixX identity = MatrixX::Identity(n, n);
   const MatrixX q = identity, r = 0.04 * identity, s = 0.005 * identity;
@@ -416,9 +423,12 @@ TEST_CASE("planner: setWeightMatrices refuses bad matrices and keeps the old wei
   nan_s(2, 2) = kNaN;
   MatrixX negative_s = -s;
   const std::vector<Bad> cases{
-      {"indefinite R", q, indefinite_r, s},  {"singular R", q, singular_r, s},
-      {"indefinite Q", indefinite_q, r, s},  {"asymmetric Q", asymmetric_q, r, s},
-      {"NaN in S", q, r, nan_s},             {"negative S", q, r, negative_s},
+      {"indefinite R", q, indefinite_r, s},
+      {"singular R", q, singular_r, s},
+      {"indefinite Q", indefinite_q, r, s},
+      {"asymmetric Q", asymmetric_q, r, s},
+      {"NaN in S", q, r, nan_s},
+      {"negative S", q, r, negative_s},
       {"wrong size R", q, MatrixX::Identity(n - 1, n - 1), s},
   };
   auto reference_planner = std::make_unique<Planner20>();
@@ -426,14 +436,16 @@ TEST_CASE("planner: setWeightMatrices refuses bad matrices and keeps the old wei
   for (const auto& bad : cases) {
     INFO(bad.what);
     auto planner = std::make_unique<Planner20>();
-    CHECK(planner->setWeightMatrices(bad.q, bad.r, bad.s) == mpc::PlannerSetupStatus::InvalidConfig);
+    CHECK(planner->setWeightMatrices(bad.q, bad.r, bad.s) ==
+          mpc::PlannerSetupStatus::InvalidConfig);
     CHECK(planner->setupStatus() == mpc::PlannerSetupStatus::Success);  // old weights kept
     CHECK(planner->step(start(), lemniscateReference(0)) == mpc::PlannerStatus::Success);
     CHECK((planner->result().command - reference_planner->result().command).norm() < 1e-12);
   }
 }
 
-TEST_CASE("planner: a collision seen one sample ahead at speed falls back to soft rows", "[planner][fallback]") {
+TEST_CASE("planner: a collision seen one sample ahead at speed falls back to soft rows",
+          "[planner][fallback]") {
   // 3 m/s straight at a sphere: x̂₁ lands 0.6 m ahead, and with |u| ≤ 1 the
   // first sample can move by at most ½h² = 0.02 m, so a sphere of r = 0.25
   // centred 0.65 m ahead contains every reachable x̂₁: the hard QP is infeasible.
@@ -467,15 +479,17 @@ TEST_CASE("planner: a collision seen one sample ahead at speed falls back to sof
   Vector6 state = x;
   for (int k = 0; k < 15; ++k) {
     state = plantest::integrate<double>(state, planner->result().command, 0.2);
-    const auto s = planner->step(state, plantest::straightReference<kN>(
-                                            Vector3(0, 0, 1), Vector3(3, 0, 0), 0.2, 0.2 * (k + 1)));
+    const auto s = planner->step(
+        state,
+        plantest::straightReference<kN>(Vector3(0, 0, 1), Vector3(3, 0, 0), 0.2, 0.2 * (k + 1)));
     INFO("k " << k << " status " << mpc::toString(s));
     checkCommandSane(*planner, config);
     CHECK(planner->result().predicted_states.allFinite());
   }
 }
 
-TEST_CASE("planner: previous-plan and braking fallbacks when the soft QP fails", "[planner][fallback]") {
+TEST_CASE("planner: previous-plan and braking fallbacks when the soft QP fails",
+          "[planner][fallback]") {
   // The soft QP cannot fail on a sane problem. A vehicle inside a 1 km sphere
   // with an absurd (but finite, so valid) slack price of 1e300 drives the soft
   // solve into the step's budget (measured: QpStatus::RebuildLimit, the
@@ -527,8 +541,8 @@ TEST_CASE("planner: previous-plan and braking fallbacks when the soft QP fails",
     CHECK((rolled - Eigen::MatrixXd(planner->result().predicted_states)).cwiseAbs().maxCoeff() <
           1e-12);
     // And again: a second failure shifts the shifted plan.
-    const auto again = planner->step(planner->result().predicted_states.col(0),
-                                     lemniscateReference(2));
+    const auto again =
+        planner->step(planner->result().predicted_states.col(0), lemniscateReference(2));
     CHECK((again == mpc::PlannerStatus::PreviousPlanUsed ||
            again == mpc::PlannerStatus::BudgetExhausted));
     CHECK(planner->result().fallback == mpc::Fallback::PreviousPlan);

@@ -68,7 +68,8 @@ TEST_CASE("planner flight: a hard QP that fails without rows is not reported sof
 }
 
 TEST_CASE("planner flight: the step budget bounds the work and the plan is reused a bounded "
-          "number of times", "[planner][flight][budget]") {
+          "number of times",
+          "[planner][flight][budget]") {
   mpc::PlannerConfig<double> config;
   config.active_set_budget = 2;
   config.max_plan_reuse = 3;
@@ -85,8 +86,8 @@ TEST_CASE("planner flight: the step budget bounds the work and the plan is reuse
   using F = mpc::Fallback;
   // Braking first (no plan), then that plan three times, then braking
   // afresh from the state reached, whose plan may stand in again.
-  CHECK(fallbacks == std::vector<F>{F::Braking, F::PreviousPlan, F::PreviousPlan,
-                                    F::PreviousPlan, F::Braking, F::PreviousPlan});
+  CHECK(fallbacks == std::vector<F>{F::Braking, F::PreviousPlan, F::PreviousPlan, F::PreviousPlan,
+                                    F::Braking, F::PreviousPlan});
 
   // The default budget is never what ends a paper-scenario step.
   auto paper = std::make_unique<mpc::Planner<20>>();
@@ -171,8 +172,9 @@ TEST_CASE("planner flight: when rows run out, the earliest samples keep theirs",
   const auto& r = planner->result();
   REQUIRE(r.num_rows == 4);
   std::set<std::pair<int, int>> kept;
-  for (int k = 0; k < 4; ++k) kept.insert({r.rows[static_cast<std::size_t>(k)].sample,
-                                           r.rows[static_cast<std::size_t>(k)].obstacle});
+  for (int k = 0; k < 4; ++k)
+    kept.insert(
+        {r.rows[static_cast<std::size_t>(k)].sample, r.rows[static_cast<std::size_t>(k)].obstacle});
   CHECK(kept == std::set<std::pair<int, int>>{{3, 1}, {4, 1}, {5, 1}, {8, 0}});
   CHECK_FALSE(mpc::succeeded(s));
   checkCommand(*planner);
@@ -185,7 +187,8 @@ TEST_CASE("planner flight: any Eigen shape of reference, fixed 3N vectors includ
   auto c = std::make_unique<mpc::Planner<10>>();
   Eigen::Matrix<double, 3, 10> columns;
   for (int j = 0; j < 10; ++j) columns.col(j) = Eigen::Vector3d(0.1 * j, -0.05 * j, 0.7);
-  const Eigen::Matrix<double, 30, 1> stacked = Eigen::Map<const Eigen::Matrix<double, 30, 1>>(columns.data());
+  const Eigen::Matrix<double, 30, 1> stacked =
+      Eigen::Map<const Eigen::Matrix<double, 30, 1>>(columns.data());
   const Eigen::VectorXd dynamic = stacked;
   const mpc::State<double> x = mpc::State<double>::Zero();
   REQUIRE(a->step(x, columns) == mpc::PlannerStatus::Success);
@@ -246,7 +249,8 @@ TEST_CASE("planner flight: every step QP of the paper's scenarios passes an inde
   for (const char* name : {"obstacle", "aps-vs-cps", "full"}) {
     const auto scenario = mpc::sim::makeScenario(name);
     REQUIRE(scenario);
-    for (auto policy : {mpc::ObstacleRowPolicy::EveryCollision, mpc::ObstacleRowPolicy::FirstCollision}) {
+    for (auto policy :
+         {mpc::ObstacleRowPolicy::EveryCollision, mpc::ObstacleRowPolicy::FirstCollision}) {
       mpc::PlannerConfig<double> config;
       config.row_policy = policy;
       auto planner = std::make_unique<mpc::Planner<20>>(config);
@@ -283,7 +287,8 @@ TEST_CASE("planner flight: the fuzz corpus and every fuzzing find replay cleanly
           "[planner][flight][fuzz]") {
   int cases = 0;
   for (const char* folder : {"/fuzz/planner_corpus", "/fuzz/planner_regressions"}) {
-    for (const auto& [path, bytes] : fuzzing::readFolder(std::string(MPC_TEST_DATA_DIR) + "/.." + folder)) {
+    for (const auto& [path, bytes] :
+         fuzzing::readFolder(std::string(MPC_TEST_DATA_DIR) + "/.." + folder)) {
       CAPTURE(path);
       CHECK(plannerfuzz::runPlannerCase(reinterpret_cast<const std::uint8_t*>(bytes.data()),
                                         bytes.size()) == "");

@@ -62,7 +62,8 @@ template <int N>
 void compare(const std::string& name) {
   const auto scenario = mpc::sim::makeScenario(name);
   REQUIRE(scenario);
-  for (mpc::SmoothingMode mode : {mpc::SmoothingMode::Asynchronous, mpc::SmoothingMode::Continuous}) {
+  for (mpc::SmoothingMode mode :
+       {mpc::SmoothingMode::Asynchronous, mpc::SmoothingMode::Continuous}) {
     CAPTURE(name, N, mpc::toString(mode));
     const Trace f = run<float, N>(*scenario, mode);
     const Trace d = run<double, N>(*scenario, mode);

@@ -78,14 +78,14 @@ struct Counts {
   int runs = 0;
   int steps = 0;
   int clean_steps = 0;
-  int collisions = 0;         // true state inside a sphere after a step
+  int collisions = 0;  // true state inside a sphere after a step
   int collision_runs = 0;
-  int fallbacks = 0;          // result().fallback != None
-  int budget_exhausted = 0;   // RefinementBudgetExhausted
-  int starts_inside = 0;      // runs whose first state is already inside
+  int fallbacks = 0;         // result().fallback != None
+  int budget_exhausted = 0;  // RefinementBudgetExhausted
+  int starts_inside = 0;     // runs whose first state is already inside
   int moving_obstacles = 0;
   std::array<int, 3> collisions_by_config{};  // APS/every, CPS/every, APS/first
-  int collisions_after_kick = 0;  // collision steps within 5 steps after a kick
+  int collisions_after_kick = 0;              // collision steps within 5 steps after a kick
   // Steps planned from the true state (no noise, measured fed) without a kick:
   // the next true position is the plan's ŷ₁ exactly (linear plant).
   int exact_clean_steps = 0;
@@ -109,9 +109,9 @@ std::string where(unsigned seed, int step) {
 
 // What a batch randomises besides references, starts and static obstacles.
 struct Harshness {
-  bool noise = true;    // measurement noise on some runs
-  bool kicks = true;    // occasional disturbance kicks
-  bool moving = true;   // some obstacles move
+  bool noise = true;   // measurement noise on some runs
+  bool kicks = true;   // occasional disturbance kicks
+  bool moving = true;  // some obstacles move
 };
 
 void runOnce(Planner20& planner, int config_index, unsigned seed, const Harshness& harsh,
@@ -213,8 +213,8 @@ void runOnce(Planner20& planner, int config_index, unsigned seed, const Harshnes
     // path sampled densely, which must keep r itself.
     double least = std::numeric_limits<double>::infinity();
     for (int i = 1; i <= kN; ++i) {
-      const Vector6 before = i == 1 ? Vector6(res.smoothing.fed_state)
-                                    : Vector6(res.predicted_states.col(i - 2));
+      const Vector6 before =
+          i == 1 ? Vector6(res.smoothing.fed_state) : Vector6(res.predicted_states.col(i - 2));
       const Vector3 u = res.planned_inputs.col(i - 1);
       for (const auto& o : obstacles) {
         const auto centreAt = [&](double t) -> Vector3 { return o.centre + t * o.velocity; };
@@ -317,8 +317,8 @@ std::string summary(const Counts& counts) {
   for (const auto& [name, n] : counts.fallback_kinds) fallbacks << name << ": " << n << "; ";
   out << counts.runs << " runs, " << counts.steps << " steps, " << counts.clean_steps
       << " clean; collisions (true state inside a sphere) " << counts.collisions << " steps in "
-      << counts.collision_runs << " runs; starts inside " << counts.starts_inside
-      << "; fallbacks " << counts.fallbacks << " {" << fallbacks.str() << "}; budget exhausted "
+      << counts.collision_runs << " runs; starts inside " << counts.starts_inside << "; fallbacks "
+      << counts.fallbacks << " {" << fallbacks.str() << "}; budget exhausted "
       << counts.budget_exhausted << "; moving obstacles " << counts.moving_obstacles
       << "; statuses {" << statuses.str() << "}; collision steps by config APS/every "
       << counts.collisions_by_config[0] << ", CPS/every " << counts.collisions_by_config[1]
@@ -346,7 +346,8 @@ void checkCounts(const Counts& counts, int runs) {
 
 }  // namespace
 
-TEST_CASE("monte carlo: random obstacles, references, disturbances and noise", "[planner][monte-carlo]") {
+TEST_CASE("monte carlo: random obstacles, references, disturbances and noise",
+          "[planner][monte-carlo]") {
   // The same 300 seeds in every build: even under ASan/UBSan this takes ~10 s.
   const int runs = 300;
   const Counts counts = runBatch(runs, 50000u, Harshness{});

@@ -199,7 +199,7 @@ TEST_CASE("paper preset: rows, fed state and plan follow eq. 12-15 and 20-21 ste
   CHECK(drops + fallbacks >= 1);
   CHECK(fallbacks <= 3);
   WARN("paper preset step by step: " << drops << " steps with rows dropped, " << fallbacks
-                                      << " fallbacks");
+                                     << " fallbacks");
 }
 
 TEST_CASE("paper preset: rows that make the hard QP infeasible are dropped, not softened",
@@ -273,7 +273,8 @@ TEST_CASE("paper preset against the default, one rule at a time (reported)",
   };
   std::ostringstream table;
   table << "| rule | run | RMSE after take-off [m] | min distance samples / path [m] | "
-           "sum du^2 | not clean | fallbacks | QP changes max |\n|---|---|---|---|---|---|---|---|\n";
+           "sum du^2 | not clean | fallbacks | QP changes max |\n"
+           "|---|---|---|---|---|---|---|---|\n";
   for (const auto& variant : variants) {
     for (const char* name : {"obstacle", "aps-vs-cps", "full"}) {
       const auto scenario = mpc::sim::makeScenario(name);

@@ -86,8 +86,9 @@ TEST_CASE("timed step: five times the rate keeps the path out and tracks as well
   const auto fast = runAt("obstacle", 25.0);  // h/5 apart, h = 0.2 s
   CHECK(fast.steps.size() == 5 * once.steps.size());
   const double radius = mpc::sim::makeScenario("obstacle")->obstacles[0].radius;
-  WARN("obstacle at 1/h: rmse after take-off " << once.metrics.rmse_after_takeoff
-       << " m, path clearance " << once.metrics.min_obstacle_distance_continuous[0]
+  WARN("obstacle at 1/h: rmse after take-off "
+       << once.metrics.rmse_after_takeoff << " m, path clearance "
+       << once.metrics.min_obstacle_distance_continuous[0]
        << " m; at 5/h: " << fast.metrics.rmse_after_takeoff << " m, "
        << fast.metrics.min_obstacle_distance_continuous[0] << " m, not clean "
        << fast.metrics.not_clean << ", fallbacks " << fast.metrics.fallbacks);
@@ -130,8 +131,8 @@ TEST_CASE("timed step: a time that is not later is refused and changes nothing",
   CHECK_FALSE(planner->result().smoothing.reset);
   CHECK(planner->result().smoothing.error == 0.0);
   // Between samples APS compares with the model's own solution there.
-  const Vector6 mid = mpc::stepModel<double>(
-      planner->result().smoothing.fed_state, planner->result().command, 0.1);
+  const Vector6 mid =
+      mpc::stepModel<double>(planner->result().smoothing.fed_state, planner->result().command, 0.1);
   REQUIRE(planner->step(3.3, mid, reference) == mpc::PlannerStatus::Success);
   CHECK(planner->result().smoothing.error < 1e-12);
   // Beyond the horizon the plan is forgotten: the measurement is fed.

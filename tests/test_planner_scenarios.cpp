@@ -82,8 +82,8 @@ std::string describe(const RunResult& run) {
       << " m, max |u| " << m.max_abs_u << ", jerk sum " << m.jerk_sum << ", max du " << m.max_du
       << ", APS resets " << m.aps_resets << " (";
   for (int k : m.aps_reset_steps) out << k << ' ';
-  out << "), obstacle steps " << m.obstacle_steps << ", fallbacks " << m.fallbacks
-      << ", not clean " << m.not_clean << ", max QP iterations " << m.qp_iterations_max;
+  out << "), obstacle steps " << m.obstacle_steps << ", fallbacks " << m.fallbacks << ", not clean "
+      << m.not_clean << ", max QP iterations " << m.qp_iterations_max;
   for (std::size_t o = 0; o < m.min_obstacle_distance.size(); ++o) {
     out << ", min distance at samples " << m.min_obstacle_distance[o] << " m, between samples "
         << m.min_obstacle_distance_between_samples[o] << " m";
@@ -147,9 +147,8 @@ TEST_CASE("scenario obstacle: avoids the sphere in x/y and holds altitude", "[sc
     worst_altitude = std::max(worst_altitude, std::abs(s.true_state(2) - 0.75));
     min_horizontal = std::min(min_horizontal, s.true_state.head<2>().norm());
   }
-  WARN("obstacle: worst |z − 0.75| after take-off " << worst_altitude
-                                                    << " m, min horizontal distance to the axis "
-                                                    << min_horizontal << " m");
+  WARN("obstacle: worst |z − 0.75| after take-off "
+       << worst_altitude << " m, min horizontal distance to the axis " << min_horizontal << " m");
   CHECK(worst_altitude < 0.10);
   // Avoidance happens in x/y: with |Δz| < 0.1 m, a distance ≥ r needs
   // a horizontal offset of at least √(0.25² − 0.1²) ≈ 0.229 m.
@@ -203,12 +202,13 @@ TEST_CASE("scenario aps-vs-cps: APS resets exactly where e ≥ ē; CPS never", "
   // so seeds change nothing; the relation was checked instead across
   // horizons, kick sizes and without the obstacle (next test case).
   WARN("aps-vs-cps jerk sum: CPS " << cps.metrics.jerk_sum << ", APS " << aps.metrics.jerk_sum
-                                   << " (ratio APS/CPS " << aps.metrics.jerk_sum / cps.metrics.jerk_sum
-                                   << ")");
+                                   << " (ratio APS/CPS "
+                                   << aps.metrics.jerk_sum / cps.metrics.jerk_sum << ")");
   CHECK_FALSE(aps.metrics.jerk_sum < cps.metrics.jerk_sum);
 }
 
-TEST_CASE("scenario aps-vs-cps: APS does not lower the jerk sum (robustness of the relation)", "[scenario][aps]") {
+TEST_CASE("scenario aps-vs-cps: APS does not lower the jerk sum (robustness of the relation)",
+          "[scenario][aps]") {
   // Default policy and activation margin. Measured when written: APS above
   // CPS for N = 10, 20, 40, kicks ×0.5 … ×1.5 and without the obstacle. With
   // margin 0 or the first-collision policy row chatter dominates both and the
@@ -287,7 +287,8 @@ TEST_CASE("scenario noise: APS removes noise-driven input jitter", "[scenario][a
   }
 }
 
-TEST_CASE("scenario rigid body: tracking and obstacle behind the exact attitude map", "[scenario][rigid-body]") {
+TEST_CASE("scenario rigid body: tracking and obstacle behind the exact attitude map",
+          "[scenario][rigid-body]") {
   RunOptions options;
   options.plant = mpc::sim::PlantKind::RigidBody;
   options.smoothing = mpc::SmoothingMode::Continuous;
@@ -345,7 +346,8 @@ std::vector<Vector3> trackingLoop(double& rmse_after_takeoff) {
 
 }  // namespace
 
-TEST_CASE("scenario tracking: Planner<20, float> follows Planner<20, double>", "[scenario][float]") {
+TEST_CASE("scenario tracking: Planner<20, float> follows Planner<20, double>",
+          "[scenario][float]") {
   double rmse_double = 0.0, rmse_float = 0.0;
   const auto doubles = trackingLoop<double>(rmse_double);
   const auto floats = trackingLoop<float>(rmse_float);
@@ -355,9 +357,9 @@ TEST_CASE("scenario tracking: Planner<20, float> follows Planner<20, double>", "
     if (k < 20) worst_first_20 = std::max(worst_first_20, d);
     worst_all = std::max(worst_all, d);
   }
-  WARN("float vs double tracking: max command difference first 20 steps " << worst_first_20
-       << " m/s², all 100 steps " << worst_all << "; rmse after take-off double " << rmse_double
-       << " m, float " << rmse_float << " m");
+  WARN("float vs double tracking: max command difference first 20 steps "
+       << worst_first_20 << " m/s², all 100 steps " << worst_all << "; rmse after take-off double "
+       << rmse_double << " m, float " << rmse_float << " m");
   CHECK(worst_first_20 < 1e-3);
   CHECK(std::abs(rmse_float - rmse_double) < 0.005);
 
@@ -379,7 +381,8 @@ TEST_CASE("scenarios: the flown path keeps r_min between samples, not only at th
     INFO(describe(run));
     checkSane(run);
     for (std::size_t o = 0; o < scenario->obstacles.size(); ++o) {
-      CHECK(run.metrics.min_obstacle_distance_continuous[o] >= scenario->obstacles[o].radius - 1e-6);
+      CHECK(run.metrics.min_obstacle_distance_continuous[o] >=
+            scenario->obstacles[o].radius - 1e-6);
       CHECK(run.metrics.min_obstacle_distance_continuous[o] <=
             run.metrics.min_obstacle_distance[o] + 1e-12);  // the samples are on the path
     }

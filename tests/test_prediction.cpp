@@ -71,8 +71,9 @@ void checkPrediction(double h, unsigned seed) {
     for (int i = 0; i < N; ++i) {
       worst_state =
           std::max(worst_state, (x_hat.segment<6>(6 * i) - stepped.col(i)).cwiseAbs().maxCoeff());
-      worst_position = std::max(
-          worst_position, (y_hat.segment<3>(3 * i) - stepped.col(i).head<3>()).cwiseAbs().maxCoeff());
+      worst_position =
+          std::max(worst_position,
+                   (y_hat.segment<3>(3 * i) - stepped.col(i).head<3>()).cwiseAbs().maxCoeff());
     }
     CAPTURE(N, h, seed, trial, scale);
     CHECK(worst_state <= 1e-12 * scale * N);
@@ -89,8 +90,9 @@ void checkPrediction(double h, unsigned seed) {
       if (j > i) {
         above = std::max(above, block.cwiseAbs().maxCoeff());
       } else if (i > 0 && j > 0) {
-        toeplitz = std::max(
-            toeplitz, (block - b_prime.block(6 * (i - 1), 3 * (j - 1), 6, 3)).cwiseAbs().maxCoeff());
+        toeplitz =
+            std::max(toeplitz,
+                     (block - b_prime.block(6 * (i - 1), 3 * (j - 1), 6, 3)).cwiseAbs().maxCoeff());
       }
     }
   }
@@ -119,8 +121,8 @@ TEST_CASE("prediction: float matrices agree with double", "[prediction]") {
   auto pf = std::make_unique<mpc::PredictionMatrices<float, N>>();
   mpc::predictionMatrices<double, N>(0.2, *pd);
   mpc::predictionMatrices<float, N>(0.2f, *pf);
-  const MatrixX diff = MatrixX(pf->position_from_input.template cast<double>()) -
-                       MatrixX(pd->position_from_input);
+  const MatrixX diff =
+      MatrixX(pf->position_from_input.template cast<double>()) - MatrixX(pd->position_from_input);
   const double scale = MatrixX(pd->position_from_input).cwiseAbs().maxCoeff();
   CHECK(diff.cwiseAbs().maxCoeff() <= 1e-6 * scale);
 }

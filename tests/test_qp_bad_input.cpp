@@ -62,8 +62,8 @@ TEST_CASE("QP bad input: the unspoilt problem solves", "[qp][bad-input]") {
   REQUIRE(solver.setHessian(p.H) == QpSetupStatus::Success);
   REQUIRE(solveGood(solver, p) == QpStatus::Optimal);
   qptest::QpData<double> qp{p.H, p.f, p.lb, p.ub, p.A, p.lA, p.uA};
-  qptest::checkKkt(
-      qptest::kktResiduals(qp, qptest::readOutput(solver, QpStatus::Optimal, 2)), 1e-12);
+  qptest::checkKkt(qptest::kktResiduals(qp, qptest::readOutput(solver, QpStatus::Optimal, 2)),
+                   1e-12);
 }
 
 TEST_CASE("QP bad input: solve before setHessian", "[qp][bad-input]") {
@@ -198,9 +198,8 @@ TEST_CASE("QP bad input: limits", "[qp][bad-input]") {
   }
   SECTION("refused") {
     const std::string spoil =
-        GENERATE(as<std::string>{}, "lb NaN", "ub NaN", "lb +inf", "ub -inf", "lb > ub",
-                 "lA NaN", "uA NaN", "lA +inf", "uA -inf", "lA > uA", "lb = ub = +inf",
-                 "lA = uA = -inf");
+        GENERATE(as<std::string>{}, "lb NaN", "ub NaN", "lb +inf", "ub -inf", "lb > ub", "lA NaN",
+                 "uA NaN", "lA +inf", "uA -inf", "lA > uA", "lb = ub = +inf", "lA = uA = -inf");
     CAPTURE(spoil);
     if (spoil == "lb NaN") p.lb(1) = kNaN;
     if (spoil == "ub NaN") p.ub(1) = kNaN;
@@ -281,7 +280,8 @@ TEST_CASE("QP bad input: caller-supplied row directions", "[qp][bad-input][direc
   mpc::QpSolver<double> solver(3, 2);
   REQUIRE(solver.setHessian(p.H) == QpSetupStatus::Success);
   Mat directions = p.H.llt().solve(p.A.transpose());
-  REQUIRE(solver.solveWithDirections(p.f, p.lb, p.ub, p.A, p.lA, p.uA, directions) == QpStatus::Optimal);
+  REQUIRE(solver.solveWithDirections(p.f, p.lb, p.ub, p.A, p.lA, p.uA, directions) ==
+          QpStatus::Optimal);
   const Mat wrong_rows = Mat::Zero(2, 2);
   const Mat wrong_cols = Mat::Zero(3, 1);
   checkRefused(solver, solver.solveWithDirections(p.f, p.lb, p.ub, p.A, p.lA, p.uA, wrong_rows),

@@ -13,8 +13,8 @@
 
 namespace {
 
-using mpc::QpSide;
 using mpc::QpSetupStatus;
+using mpc::QpSide;
 using mpc::QpStatus;
 using qptest::kInf;
 using qptest::QpData;
@@ -63,7 +63,8 @@ Run runQp(const QpData<double>& qp, int max_iterations = 0) {
 }
 
 bool near(const Vec& a, const Vec& b, double tol = 1e-12) {
-  return a.size() == b.size() && (a - b).cwiseAbs().maxCoeff() <= tol * (1.0 + b.cwiseAbs().maxCoeff());
+  return a.size() == b.size() &&
+         (a - b).cwiseAbs().maxCoeff() <= tol * (1.0 + b.cwiseAbs().maxCoeff());
 }
 
 /// Checks an Optimal run against the hand-worked answer.
@@ -149,8 +150,8 @@ TEST_CASE("QP closed form: equality constraints only", "[qp][closed-form]") {
     // min ½(x₁² + x₂²)  s.t.  x₁ + x₂ = 1.
     // Expected x = (½, ½), J = ¼ because the minimum-norm point of the line is
     // its foot from the origin; y = −½ because Hx + Aᵀy = 0 gives ½ + y = 0.
-    const Run run = runQp(makeQp(Mat::Identity(2, 2), Vec::Zero(2), unbounded(2, -1), unbounded(2, 1),
-                                 rows(2, {{1, 1}}), vec({1}), vec({1})));
+    const Run run = runQp(makeQp(Mat::Identity(2, 2), Vec::Zero(2), unbounded(2, -1),
+                                 unbounded(2, 1), rows(2, {{1, 1}}), vec({1}), vec({1})));
     REQUIRE(run.status == QpStatus::Optimal);
     CHECK(near(run.out.x, vec({0.5, 0.5})));
     CHECK(run.info.objective == Approx(0.25).epsilon(1e-14));
@@ -166,8 +167,8 @@ TEST_CASE("QP closed form: equality constraints only", "[qp][closed-form]") {
     // Expected x = (4, 2, 1), J = 14, y = −4 because stationarity gives
     // x_i = −y/h_i, so −y(1 + ½ + ¼) = 7.
     const Mat H = Vec(vec({1, 2, 4})).asDiagonal();
-    const Run run = runQp(makeQp(H, Vec::Zero(3), unbounded(3, -1), unbounded(3, 1), rows(3, {{1, 1, 1}}),
-                                 vec({7}), vec({7})));
+    const Run run = runQp(makeQp(H, Vec::Zero(3), unbounded(3, -1), unbounded(3, 1),
+                                 rows(3, {{1, 1, 1}}), vec({7}), vec({7})));
     REQUIRE(run.status == QpStatus::Optimal);
     CHECK(near(run.out.x, vec({4, 2, 1})));
     CHECK(run.info.objective == Approx(14).epsilon(1e-14));
@@ -235,14 +236,14 @@ TEST_CASE("QP closed form: one general row active", "[qp][closed-form]") {
   SECTION("lower side") {
     // min ½‖x‖²  s.t.  x₁ + x₂ ≥ 2.
     // Expected x = (1, 1), J = 1, y = −1 because x + (1, 1)y = 0 on the line.
-    const Run run = runQp(makeQp(Mat::Identity(2, 2), Vec::Zero(2), unbounded(2, -1), unbounded(2, 1),
-                                 rows(2, {{1, 1}}), vec({2}), vec({kInf})));
+    const Run run = runQp(makeQp(Mat::Identity(2, 2), Vec::Zero(2), unbounded(2, -1),
+                                 unbounded(2, 1), rows(2, {{1, 1}}), vec({2}), vec({kInf})));
     checkExact(run, vec({1, 1}), 1, Vec::Zero(2), vec({-1}), {0, 0, -1});
   }
   SECTION("upper side") {
     // min ½‖x‖²  s.t.  x₁ + x₂ ≤ −2.  Expected x = (−1, −1), J = 1, y = +1.
-    const Run run = runQp(makeQp(Mat::Identity(2, 2), Vec::Zero(2), unbounded(2, -1), unbounded(2, 1),
-                                 rows(2, {{1, 1}}), vec({-kInf}), vec({-2})));
+    const Run run = runQp(makeQp(Mat::Identity(2, 2), Vec::Zero(2), unbounded(2, -1),
+                                 unbounded(2, 1), rows(2, {{1, 1}}), vec({-kInf}), vec({-2})));
     checkExact(run, vec({-1, -1}), 1, Vec::Zero(2), vec({1}), {0, 0, 1});
   }
   SECTION("two-sided row at its upper side, bounds inactive") {
@@ -410,8 +411,8 @@ TEST_CASE("QP degenerate: rows parallel to bounds", "[qp][degenerate]") {
 
 TEST_CASE("QP degenerate: zero rows", "[qp][degenerate]") {
   // min ½‖x‖² − x₁ − 2x₂ with 0 ≤ x ≤ 10 (inactive) and a row 0·x within limits.
-  QpData<double> qp = makeQp(Mat::Identity(2, 2), vec({-1, -2}), Vec::Zero(2),
-                             Vec::Constant(2, 10), Mat::Zero(2, 2), vec({0, -1}), vec({0, 1}));
+  QpData<double> qp = makeQp(Mat::Identity(2, 2), vec({-1, -2}), Vec::Zero(2), Vec::Constant(2, 10),
+                             Mat::Zero(2, 2), vec({0, -1}), vec({0, 1}));
   SECTION("feasible: 0 ≤ 0 ≤ 0 and −1 ≤ 0 ≤ 1") {
     // Expected the unconstrained x = (1, 2), J = −2.5 because 0·x = 0 always
     // lies within both ranges; the zero rows carry no multiplier.
@@ -438,9 +439,9 @@ TEST_CASE("QP degenerate: linearly dependent equality rows", "[qp][degenerate]")
   SECTION("consistent: x₁ + x₂ = 2, 2x₁ + 2x₂ = 4, x₁ − x₂ = 0") {
     // Expected x = (1, 1), J = 1 − 1 = 0: the second row repeats the first, the
     // third fixes the point; three equalities on two variables.
-    const QpData<double> qp = makeQp(Mat::Identity(2, 2), vec({-1, 0}), unbounded(2, -1), unbounded(2, 1),
-                                     rows(2, {{1, 1}, {2, 2}, {1, -1}}), vec({2, 4, 0}),
-                                     vec({2, 4, 0}));
+    const QpData<double> qp =
+        makeQp(Mat::Identity(2, 2), vec({-1, 0}), unbounded(2, -1), unbounded(2, 1),
+               rows(2, {{1, 1}, {2, 2}, {1, -1}}), vec({2, 4, 0}), vec({2, 4, 0}));
     const Run run = runQp(qp);
     REQUIRE(run.status == QpStatus::Optimal);
     CHECK(near(run.out.x, vec({1, 1})));
@@ -449,9 +450,9 @@ TEST_CASE("QP degenerate: linearly dependent equality rows", "[qp][degenerate]")
   }
   SECTION("consistent, with bounds: x₁ = 1 (bounds) and rows x₁ = 1, x₁ + x₂ = 3") {
     // Expected x = (1, 2), J = ½·5 − 1 = 1.5.
-    const QpData<double> qp = makeQp(Mat::Identity(2, 2), vec({-1, 0}), vec({1, -kInf}),
-                                     vec({1, kInf}), rows(2, {{1, 0}, {1, 1}}), vec({1, 3}),
-                                     vec({1, 3}));
+    const QpData<double> qp =
+        makeQp(Mat::Identity(2, 2), vec({-1, 0}), vec({1, -kInf}), vec({1, kInf}),
+               rows(2, {{1, 0}, {1, 1}}), vec({1, 3}), vec({1, 3}));
     const Run run = runQp(qp);
     REQUIRE(run.status == QpStatus::Optimal);
     CHECK(near(run.out.x, vec({1, 2})));
@@ -460,22 +461,22 @@ TEST_CASE("QP degenerate: linearly dependent equality rows", "[qp][degenerate]")
   }
   SECTION("inconsistent: x₁ + x₂ = 2, 2x₁ + 2x₂ = 5") {
     // Expected Infeasible because the second row says x₁ + x₂ = 2.5.
-    const Run run = runQp(makeQp(Mat::Identity(2, 2), vec({-1, 0}), unbounded(2, -1), unbounded(2, 1),
-                                 rows(2, {{1, 1}, {2, 2}}), vec({2, 5}), vec({2, 5})));
+    const Run run =
+        runQp(makeQp(Mat::Identity(2, 2), vec({-1, 0}), unbounded(2, -1), unbounded(2, 1),
+                     rows(2, {{1, 1}, {2, 2}}), vec({2, 5}), vec({2, 5})));
     CHECK(run.status == QpStatus::Infeasible);
     CHECK(run.out.x.allFinite());
   }
   SECTION("inconsistent in three rows: x₁ = 1, x₂ = 1, x₁ + x₂ = 3") {
-    const Run run = runQp(makeQp(Mat::Identity(2, 2), vec({-1, 0}), unbounded(2, -1), unbounded(2, 1),
-                                 rows(2, {{1, 0}, {0, 1}, {1, 1}}), vec({1, 1, 3}),
-                                 vec({1, 1, 3})));
+    const Run run =
+        runQp(makeQp(Mat::Identity(2, 2), vec({-1, 0}), unbounded(2, -1), unbounded(2, 1),
+                     rows(2, {{1, 0}, {0, 1}, {1, 1}}), vec({1, 1, 3}), vec({1, 1, 3})));
     CHECK(run.status == QpStatus::Infeasible);
     CHECK(run.out.x.allFinite());
   }
 }
 
-TEST_CASE("QP degenerate: vertex with more active constraints than variables",
-          "[qp][degenerate]") {
+TEST_CASE("QP degenerate: vertex with more active constraints than variables", "[qp][degenerate]") {
   SECTION("two bounds and a row through (1, 1)") {
     // min ½‖x‖² − 2x₁ − 2x₂  s.t.  x ≤ 1,  x₁ + x₂ ≤ 2.
     // Expected x = (1, 1), J = 1 − 4 = −3 because the unconstrained (2, 2) is
@@ -510,10 +511,10 @@ TEST_CASE("QP degenerate: vertex with more active constraints than variables",
     // x₁ − x₂ = 0 written as two inequalities, x₁ + x₂ ≤ 2.
     // Expected x = (1, 1), J = 1 − 5 = −4 because on x₁ = x₂ = t ≤ 1 the
     // objective t² − 5t decreases up to t = 2.5, so t = 1.
-    const QpData<double> qp = makeQp(
-        Mat::Identity(2, 2), vec({-2, -3}), unbounded(2, -1), Vec::Ones(2),
-        rows(2, {{1, 0}, {0, 1}, {1, -1}, {-1, 1}, {1, 1}}), Vec::Constant(5, -kInf),
-        vec({1, 1, 0, 0, 2}));
+    const QpData<double> qp =
+        makeQp(Mat::Identity(2, 2), vec({-2, -3}), unbounded(2, -1), Vec::Ones(2),
+               rows(2, {{1, 0}, {0, 1}, {1, -1}, {-1, 1}, {1, 1}}), Vec::Constant(5, -kInf),
+               vec({1, 1, 0, 0, 2}));
     mpc::QpSolver<double> solver(2, 5);
     const Run run = runOn(solver, qp);
     REQUIRE(run.status == QpStatus::Optimal);
@@ -525,9 +526,9 @@ TEST_CASE("QP degenerate: vertex with more active constraints than variables",
     // min ½‖x‖² − 2(x₁ + x₂ + x₃)  s.t.  x ≤ 1, x₁ + x₂ ≤ 2, x₂ + x₃ ≤ 2.
     // Expected x = (1, 1, 1), J = 1.5 − 6 = −4.5 (the box alone gives it; the
     // two rows pass through the same vertex).
-    const QpData<double> qp = makeQp(Mat::Identity(3, 3), vec({-2, -2, -2}), unbounded(3, -1),
-                                     Vec::Ones(3), rows(3, {{1, 1, 0}, {0, 1, 1}}),
-                                     vec({-kInf, -kInf}), vec({2, 2}));
+    const QpData<double> qp =
+        makeQp(Mat::Identity(3, 3), vec({-2, -2, -2}), unbounded(3, -1), Vec::Ones(3),
+               rows(3, {{1, 1, 0}, {0, 1, 1}}), vec({-kInf, -kInf}), vec({2, 2}));
     const Run run = runQp(qp);
     REQUIRE(run.status == QpStatus::Optimal);
     CHECK(near(run.out.x, vec({1, 1, 1})));

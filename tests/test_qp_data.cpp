@@ -67,9 +67,9 @@ void replaySequence(Solver& solver, const std::vector<QpProblem>& problems, bool
 
 const std::vector<std::string>& positiveDefiniteNames() {
   static const std::vector<std::string> names = {
-      "DUAL1", "DUAL2",   "DUAL3",    "DUAL4",    "DUALC1",   "DUALC5",   "HS118",
-      "HS21",  "HS268",   "HS35",     "HS35MOD",  "HS76",     "QPCBLEND", "QPCBOEI1",
-      "QPCBOEI2", "QPCSTAIR", "QPTEST", "S268"};
+      "DUAL1",    "DUAL2",    "DUAL3",    "DUAL4",    "DUALC1",  "DUALC5",
+      "HS118",    "HS21",     "HS268",    "HS35",     "HS35MOD", "HS76",
+      "QPCBLEND", "QPCBOEI1", "QPCBOEI2", "QPCSTAIR", "QPTEST",  "S268"};
   return names;
 }
 
@@ -120,7 +120,8 @@ struct MarosMeszarosRun {
 };
 
 MarosMeszarosRun solveMarosMeszaros(const std::string& name) {
-  const mpc::sim::QpSequence seq = mpc::sim::readQpSequence(dataPath("maros-meszaros/" + name + ".qpseq"));
+  const mpc::sim::QpSequence seq =
+      mpc::sim::readQpSequence(dataPath("maros-meszaros/" + name + ".qpseq"));
   INFO(seq.error);
   REQUIRE(seq.error.empty());
   REQUIRE(seq.problems.size() == 1);
@@ -145,8 +146,8 @@ MarosMeszarosRun solveMarosMeszaros(const std::string& name) {
 }  // namespace
 
 TEST_CASE("QP data: lemniscate sequences match their stored solutions", "[qp][data]") {
-  const std::string file = GENERATE(as<std::string>{}, "lemniscate-tracking.qpseq",
-                                    "lemniscate-obstacle.qpseq");
+  const std::string file =
+      GENERATE(as<std::string>{}, "lemniscate-tracking.qpseq", "lemniscate-obstacle.qpseq");
   const bool warm = GENERATE(false, true);
   const std::string solver_kind = GENERATE(as<std::string>{}, "dynamic", "fixed 60x4");
   CAPTURE(file, warm, solver_kind);
@@ -155,7 +156,8 @@ TEST_CASE("QP data: lemniscate sequences match their stored solutions", "[qp][da
   REQUIRE(seq.error.empty());
   REQUIRE(seq.problems.size() == 100);
   int max_rows = 0;
-  for (const QpProblem& p : seq.problems) max_rows = std::max(max_rows, static_cast<int>(p.A.rows()));
+  for (const QpProblem& p : seq.problems)
+    max_rows = std::max(max_rows, static_cast<int>(p.A.rows()));
   if (file == "lemniscate-obstacle.qpseq") CHECK(max_rows >= 1);
   REQUIRE(max_rows <= 4);
   if (solver_kind == "dynamic") {

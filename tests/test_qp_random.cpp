@@ -88,7 +88,6 @@ TEST_CASE("QP random: feasible problems satisfy KKT (double)", "[qp][random]") {
   for (int side : out.sides) active += side != 0 ? 1 : 0;
   CHECK(info.active_constraints == active);
   CHECK(active <= o.n);
-
 }
 
 TEST_CASE("QP random: feasible problems satisfy KKT (float)", "[qp][random][float]") {
@@ -136,8 +135,7 @@ TEST_CASE("QP random: agrees with brute-force enumeration of active sets",
   REQUIRE(best.feasible);  // the generator builds feasible problems
   const qptest::SolverOutput out = solveOnce(qp);
   REQUIRE(out.status == QpStatus::Optimal);
-  CHECK(qptest::objective(qp, out.x) ==
-        Approx(best.objective).epsilon(1e-9).margin(1e-9));
+  CHECK(qptest::objective(qp, out.x) == Approx(best.objective).epsilon(1e-9).margin(1e-9));
   CHECK(relativeDistance(out.x, best.x) <= 1e-7);
   qptest::checkKkt(qptest::kktResiduals(qp, out), 1e-8);
 }
@@ -309,8 +307,8 @@ TEST_CASE("QP random: a copied solver is independent of its source", "[qp][rando
   const QpData<double> other = qptest::randomFeasibleQp(rng, o);  // same sizes, other data
   CAPTURE(qp.n(), qp.m());
 
-  auto source = std::make_unique<mpc::QpSolver<double, Eigen::Dynamic, Eigen::Dynamic>>(
-      qp.n(), qp.m());
+  auto source =
+      std::make_unique<mpc::QpSolver<double, Eigen::Dynamic, Eigen::Dynamic>>(qp.n(), qp.m());
   REQUIRE(source->setHessian(qp.H) == QpSetupStatus::Success);
   REQUIRE(qptest::solveWith(*source, qp) == QpStatus::Optimal);
   const qptest::SolverOutput expected = qptest::readOutput(*source, QpStatus::Optimal, qp.m());
@@ -362,14 +360,14 @@ TEST_CASE("QP random: caller-supplied row directions give the same answer",
   REQUIRE(plain.setHessian(qp.H) == QpSetupStatus::Success);
   REQUIRE(given.setHessian(qp.H) == QpSetupStatus::Success);
   REQUIRE(qptest::solveWith(plain, qp) == QpStatus::Optimal);
-  REQUIRE(given.solveWithDirections(qp.f, qp.lb, qp.ub, qp.A, qp.lA, qp.uA, directions) == QpStatus::Optimal);
+  REQUIRE(given.solveWithDirections(qp.f, qp.lb, qp.ub, qp.A, qp.lA, qp.uA, directions) ==
+          QpStatus::Optimal);
   CHECK(relativeDistance(given.solution(), plain.solution()) <= 1e-10);
   qptest::checkKkt(qptest::kktResiduals(qp, qptest::readOutput(given, QpStatus::Optimal, qp.m())),
                    1e-8);
 }
 
-TEST_CASE("QP random: rows read in place or copied give the same answer",
-          "[qp][random][layout]") {
+TEST_CASE("QP random: rows read in place or copied give the same answer", "[qp][random][layout]") {
   // The solver reads every stored A in place: contiguous rows (a row-major A,
   // or the transpose of column-major rows, the planner's storage) by rows, a
   // column-major A by columns. The contiguous layouts run the same arithmetic,
@@ -409,7 +407,8 @@ TEST_CASE("QP random: rows read in place or copied give the same answer",
   agrees(solver.solve(qp.f, qp.lb, qp.ub, a_transposed.transpose(), qp.lA, qp.uA));
   agrees(solver.solve(qp.f, qp.lb, qp.ub, a_store.leftCols(qp.m()).transpose(), qp.lA, qp.uA));
   // Directions: in place, and in a larger buffer.
-  const QpStatus given = solver.solveWithDirections(qp.f, qp.lb, qp.ub, a_row_major, qp.lA, qp.uA, directions);
+  const QpStatus given =
+      solver.solveWithDirections(qp.f, qp.lb, qp.ub, a_row_major, qp.lA, qp.uA, directions);
   REQUIRE(given == QpStatus::Optimal);
   const Eigen::VectorXd with_directions = solver.solution();
   CHECK(relativeDistance(with_directions, reference) <= 1e-10);
@@ -424,8 +423,7 @@ TEST_CASE("QP random: rows read in place or copied give the same answer",
   CHECK(a_store.leftCols(qp.m()) == a_transposed);
 }
 
-TEST_CASE("QP random: equal diagonal blocks of H share one inverse block",
-          "[qp][random][blocks]") {
+TEST_CASE("QP random: equal diagonal blocks of H share one inverse block", "[qp][random][blocks]") {
   // H = blockdiag(B, …, B, C) with the variables interleaved as the MPC's
   // (stage-major: x, y, z of a stage together). The solver multiplies the
   // equal blocks' parts together, in panels of 32 and 8 rows and a scalar

@@ -50,9 +50,9 @@ Solved<Scalar> solveProblem(const QpData<double>& qp_in) {
   out.x = solver.solution().template cast<double>();
   out.info = solver.info();
   const qporacle::Problem p = qporacle::makeProblem(qp.H, qp.f, qp.lb, qp.ub, A, qp.lA, qp.uA);
-  out.verdict = qporacle::judge(p, qporacle::readAnswer(solver, qp.m()),
-                                solver.settings.primal_tolerance, solver.settings.dual_tolerance,
-                                std::numeric_limits<Scalar>::epsilon());
+  out.verdict =
+      qporacle::judge(p, qporacle::readAnswer(solver, qp.m()), solver.settings.primal_tolerance,
+                      solver.settings.dual_tolerance, std::numeric_limits<Scalar>::epsilon());
   return out;
 }
 
@@ -153,12 +153,14 @@ TEST_CASE("QP trust: wrong caller-supplied directions never give a wrong Optimal
     if (trial % 4 == 2) directions = Eigen::MatrixXd::Random(qp.n(), qp.m());
     if (trial % 4 == 3) directions.col(0).setZero();
     const RowMajor A = qp.A;
-    const QpStatus status = solver.solveWithDirections(qp.f, qp.lb, qp.ub, A, qp.lA, qp.uA, directions);
+    const QpStatus status =
+        solver.solveWithDirections(qp.f, qp.lb, qp.ub, A, qp.lA, qp.uA, directions);
     CAPTURE(trial, mpc::toString(status));
     if (trial % 4 == 0) CHECK(status == QpStatus::Optimal);
     if (status == QpStatus::Optimal) {
       const qporacle::Problem p = qporacle::makeProblem(qp.H, qp.f, qp.lb, qp.ub, A, qp.lA, qp.uA);
-      CHECK(qporacle::judge(p, qporacle::readAnswer(solver, qp.m()), 1e-9, 1e-9, 0x1p-52).worst() <= 2);
+      CHECK(qporacle::judge(p, qporacle::readAnswer(solver, qp.m()), 1e-9, 1e-9, 0x1p-52).worst() <=
+            2);
       ++judged;
     }
     CHECK(solver.solution().allFinite());
@@ -278,7 +280,8 @@ TEST_CASE("QP trust: every exit leaves a finite x and a distinct status", "[qp][
   CHECK(qptest::solveWith(solver, qp) == QpStatus::IterationLimit);
   CHECK(solver.solution().allFinite());
   CHECK(solver.info().iterations == needed - 1);  // the changes made, never more than the cap
-  CHECK(std::string(mpc::toString(QpStatus::RebuildLimit)) != mpc::toString(QpStatus::IterationLimit));
+  CHECK(std::string(mpc::toString(QpStatus::RebuildLimit)) !=
+        mpc::toString(QpStatus::IterationLimit));
 }
 
 TEST_CASE("QP trust: degenerate vertices with many duplicated constraints",
@@ -315,9 +318,11 @@ TEST_CASE("QP trust: degenerate vertices with many duplicated constraints",
 TEST_CASE("QP trust: the fuzz corpus and every fuzzing find replay cleanly", "[qp][trust][fuzz]") {
   int cases = 0;
   for (const char* folder : {"/fuzz/corpus", "/fuzz/regressions"}) {
-    for (const auto& [path, bytes] : fuzzing::readFolder(std::string(MPC_TEST_DATA_DIR) + "/.." + folder)) {
+    for (const auto& [path, bytes] :
+         fuzzing::readFolder(std::string(MPC_TEST_DATA_DIR) + "/.." + folder)) {
       CAPTURE(path);
-      CHECK(qpfuzz::runCase(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size()) == "");
+      CHECK(qpfuzz::runCase(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size()) ==
+            "");
       ++cases;
     }
   }
@@ -331,19 +336,22 @@ TEST_CASE("QP trust: the workspace fits a flight controller", "[qp][trust][memor
   // k = min(m, 12); with blocks of at most b < n, 2nb replaces n² + n(n+1)/2.
   CHECK(mpc::QpSolver<double>::workspaceBytes(60, 60) == 8 * (8580 + 720) + 2160 + 480 + 12);
   CHECK(mpc::QpSolver<float>::workspaceBytes(61, 40, 20) ==
-        4 * (2 * 61 * 20 + 61 * 60 / 2 + 17 * 61 + 6 * 40 + 12 * 61) + 4 * 9 * 61 + 5 * 61 + 120 + 12);
+        4 * (2 * 61 * 20 + 61 * 60 / 2 + 17 * 61 + 6 * 40 + 12 * 61) + 4 * 9 * 61 + 5 * 61 + 120 +
+            12);
   // Copies are plain and independent (the test of qp random checks answers).
   mpc::QpSolver<float, 4, 2> a;
   a.setHessian(Eigen::Matrix4f::Identity());
   mpc::QpSolver<float, 4, 2> b = a;
   a.setHessian(2.0f * Eigen::Matrix4f::Identity());
-  Eigen::Vector4f f(1, 2, 3, 4), lb = Eigen::Vector4f::Constant(-10), ub = Eigen::Vector4f::Constant(10);
+  Eigen::Vector4f f(1, 2, 3, 4), lb = Eigen::Vector4f::Constant(-10),
+                                 ub = Eigen::Vector4f::Constant(10);
   REQUIRE(b.solve(f, lb, ub) == QpStatus::Optimal);
   CHECK(b.solution().isApprox(-f));
 }
 
-TEST_CASE("QP trust: a solver for small blocks solves them in place and grows once for a larger one",
-          "[qp][trust][memory]") {
+TEST_CASE(
+    "QP trust: a solver for small blocks solves them in place and grows once for a larger one",
+    "[qp][trust][memory]") {
   // H = blockdiag(B, B, 3) up to a permutation of the variables: blocks of 2.
   Eigen::Matrix<double, 5, 5> h = Eigen::Matrix<double, 5, 5>::Zero();
   h(0, 0) = h(2, 2) = 4.0;
@@ -377,6 +385,7 @@ TEST_CASE("QP trust: a solver for small blocks solves them in place and grows on
   // The entries of a nullary expression are read in place.
   mpc::QpSolver<double, 5, 1, 2> lazy;
   const auto entry = [&h](Eigen::Index i, Eigen::Index j) { return h(i, j); };
-  REQUIRE(lazy.setHessian(Eigen::Matrix<double, 5, 5>::NullaryExpr(5, 5, entry)) == QpSetupStatus::Success);
+  REQUIRE(lazy.setHessian(Eigen::Matrix<double, 5, 5>::NullaryExpr(5, 5, entry)) ==
+          QpSetupStatus::Success);
   CHECK(lazy.maxBlock() == 2);
 }

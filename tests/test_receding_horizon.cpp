@@ -41,7 +41,8 @@ TEST_CASE("receding horizon: an obstacle row is the rolled-out model's distance 
     for (int sample = 1; sample <= kHorizon; ++sample) {
       x = mpc::stepModel<double>(x, inputs.segment<3>(3 * (sample - 1)), h);
       Vector row = Vector::Constant(std::numeric_limits<double>::quiet_NaN());
-      const double lower = mpc::detail::obstacleRow(phi, sample, normal, centre, radius, x0, h, row);
+      const double lower =
+          mpc::detail::obstacleRow(phi, sample, normal, centre, radius, x0, h, row);
       INFO("trial " << trial << " sample " << sample);
       const double distance_along_n = normal.dot(x.head<3>() - centre) - radius;
       CHECK(row.dot(inputs) - lower == Approx(distance_along_n).margin(1e-12));
@@ -112,8 +113,8 @@ TEST_CASE("receding horizon: braking opposes the velocity within the bounds, alw
   // Non-finite entries and bounds give 0 there; swapped bounds still clamp.
   const mpc::Input<double> odd_lower(nan, 1.0, -inf);
   const mpc::Input<double> odd_upper(1.0, -1.0, inf);
-  const mpc::Input<double> v = mpc::detail::clampInput<double>(
-      mpc::Input<double>(nan, 5.0, -7.0), odd_lower, odd_upper);
+  const mpc::Input<double> v =
+      mpc::detail::clampInput<double>(mpc::Input<double>(nan, 5.0, -7.0), odd_lower, odd_upper);
   CHECK(v.allFinite());
   CHECK(v(0) == 0.0);  // NaN input → 0, within [0, 1]
   CHECK(v(1) == 1.0);  // within [−1, 1]

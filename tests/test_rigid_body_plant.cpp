@@ -91,13 +91,15 @@ TEST_CASE("plant settings and reset", "[plant]") {
     cmd.thrust = 12.0;
     plant.step(cmd);
     REQUIRE(plant.attitude().roll != 0.0);
-    CHECK(plant.reset(Eigen::Vector3d(0, 0, 0.2), Eigen::Vector3d(0.1, 0, 0), 0.5) == PlantStatus::Success);
+    CHECK(plant.reset(Eigen::Vector3d(0, 0, 0.2), Eigen::Vector3d(0.1, 0, 0), 0.5) ==
+          PlantStatus::Success);
     CHECK(plant.time() == 0.0);
     CHECK(plant.attitude().roll == 0.0);
     CHECK(plant.attitude().pitch == 0.0);
     CHECK(plant.attitude().yaw == 0.5);
     CHECK(plant.state() == (Eigen::Matrix<double, 6, 1>() << 0, 0, 0.2, 0.1, 0, 0).finished());
-    CHECK(plant.reset(Eigen::Vector3d(std::nan(""), 0, 0), Eigen::Vector3d::Zero()) == PlantStatus::InvalidInput);
+    CHECK(plant.reset(Eigen::Vector3d(std::nan(""), 0, 0), Eigen::Vector3d::Zero()) ==
+          PlantStatus::InvalidInput);
     CHECK(finiteState(plant));
   }
 }

@@ -7,8 +7,8 @@
 namespace mcu {
 
 struct Board {
-  const char* name;      ///< TARGET in the report line
-  std::uint32_t core_hz; ///< SysTick's clock (the core clock) as the QEMU machine sets it
+  const char* name;       ///< TARGET in the report line
+  std::uint32_t core_hz;  ///< SysTick's clock (the core clock) as the QEMU machine sets it
 };
 
 extern const Board board;

@@ -58,10 +58,12 @@ bool calibrate() {
   const std::uint64_t slack = instructions(4);
   const bool ok = measured + slack >= expected && measured <= expected + slack;
   mcu::TextLine line;
+  // clang-format off
   line.text("mcu-calibration: ").text(mcu::board.name).text(" core_hz=").number(mcu::board.core_hz)
       .text(" loop_instructions=").number(expected).text(" loop_ticks=").number(loop_ticks)
       .text(" measured_instructions=").number(measured).text(" timer_read_instructions=")
       .number(instructions(t3 - t2)).text(ok ? " ok\n" : " MISMATCH\n");
+  // clang-format on
   mcu::writeString(line.c_str());
   return ok;
 }
@@ -108,10 +110,12 @@ int main() {
     if (static_cast<int>(result.status) != host_trace::status[k]) {
       ++status_mismatches;
       mcu::TextLine note;
+      // clang-format off
       note.text("mcu-mismatch: step=").number(static_cast<std::uint64_t>(k)).text(" mcu=")
           .text(mpc::toString(result.status)).text(" host=")
           .text(mpc::toString(static_cast<mpc::PlannerStatus>(host_trace::status[k])))
           .text(" clearance=").scientific(result.min_clearance, 3).text("\n");
+      // clang-format on
       mcu::writeString(note.c_str());
     }
     for (int i = 0; i < 3; ++i) {
@@ -132,6 +136,7 @@ int main() {
   const std::uint32_t stack_bytes = memory.stack > setup_stack ? memory.stack : setup_stack;
 
   mcu::TextLine line;
+  // clang-format off
   line.text("mcu: ").text(mcu::board.name).text(" N=").number(horizon).text(" scalar=float steps=")
       .number(Scenario::steps).text(" instr_median=").number(median)
       .text(" instr_max=").number(step_instructions[Scenario::steps - 1])
@@ -139,7 +144,9 @@ int main() {
       .text(" stack_bytes=").number(stack_bytes).text(" mallocs_in_steps=").number(mallocs_in_steps)
       .text(" status_mismatches=").number(static_cast<std::uint64_t>(status_mismatches))
       .text(" max_du_vs_host=").scientific(max_du, 2).text("\n");
+  // clang-format on
   mcu::TextLine detail;
+  // clang-format off
   detail.text("mcu-memory: ").text(mcu::board.name).text(" N=").number(horizon)
       .text(" sizeof_planner=").number(sizeof(Planner)).text(" text=").number(memory.text)
       .text(" rodata=").number(memory.rodata).text(" data=").number(memory.data)
@@ -149,6 +156,7 @@ int main() {
       .text(" mallocs_in_setup=").number(mallocs_in_setup)
       .text(" setup_instr=").number(setup_instructions)
       .text(stack_ok ? "\n" : " STACK_LIMIT_REACHED\n");
+  // clang-format on
   mcu::writeString(detail.c_str());
   mcu::writeString(line.c_str());
 

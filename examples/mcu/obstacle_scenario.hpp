@@ -55,16 +55,17 @@ void sinCos(Scalar x, Scalar& sine, Scalar& cosine) {
                r2 * (Scalar(1.0 / 120) + r2 * (Scalar(-1.0 / 5040) + r2 * Scalar(1.0 / 362880))));
   const Scalar c =
       Scalar(1) +
-      r2 * (Scalar(-0.5) +
-            r2 * (Scalar(1.0 / 24) +
-                  r2 * (Scalar(-1.0 / 720) +
-                        r2 * (Scalar(1.0 / 40320) + r2 * Scalar(-1.0 / 3628800)))));
+      r2 * (Scalar(-0.5) + r2 * (Scalar(1.0 / 24) +
+                                 r2 * (Scalar(-1.0 / 720) +
+                                       r2 * (Scalar(1.0 / 40320) + r2 * Scalar(-1.0 / 3628800)))));
+  // clang-format off
   switch (q & 3) {
     case 0: sine = s; cosine = c; break;
     case 1: sine = c; cosine = -s; break;
     case 2: sine = -s; cosine = -c; break;
     default: sine = -c; cosine = s; break;
   }
+  // clang-format on
 }
 
 /// mpc::Lemniscate (include/mpc/trajectory.hpp) with sinCos: the same
@@ -78,8 +79,7 @@ struct Lemniscate {
     const Scalar s = two_pi * t / shape.period;
     Scalar sin_s, cos_s;
     sinCos(s, sin_s, cos_s);
-    const Scalar scale =
-        shape.focus_distance * std::sqrt(Scalar(2)) / (Scalar(1) + sin_s * sin_s);
+    const Scalar scale = shape.focus_distance * std::sqrt(Scalar(2)) / (Scalar(1) + sin_s * sin_s);
     return shape.centre + mpc::Position<Scalar>(scale * cos_s, scale * sin_s * cos_s, shape.height);
   }
 };
@@ -119,7 +119,9 @@ class ObstacleScenario {
     return o;
   }
 
-  ObstacleScenario() { state_ << Scalar(0), Scalar(0), Scalar(0.2), Scalar(0), Scalar(0), Scalar(0); }
+  ObstacleScenario() {
+    state_ << Scalar(0), Scalar(0), Scalar(0.2), Scalar(0), Scalar(0), Scalar(0);
+  }
 
   /// Gives a freshly built planner the obstacle; false if it refuses either.
   bool setUp(PlannerType& planner) const {

@@ -60,7 +60,9 @@ __attribute__((noinline)) void paintFreeStack() {
   for (auto* p = reinterpret_cast<std::uint32_t*>(__stack_limit); p < sp - 8; ++p) *p = stack_paint;
 }
 
-bool stackLimitReached() { return *reinterpret_cast<const std::uint32_t*>(__stack_limit) != stack_paint; }
+bool stackLimitReached() {
+  return *reinterpret_cast<const std::uint32_t*>(__stack_limit) != stack_paint;
+}
 
 std::uint32_t allocationCount() { return allocation_calls; }
 
@@ -149,7 +151,9 @@ void* operator new[](std::size_t size) { return allocateOrStop(size); }
 void* operator new(std::size_t size, const std::nothrow_t&) noexcept { return std::malloc(size); }
 void* operator new[](std::size_t size, const std::nothrow_t&) noexcept { return std::malloc(size); }
 void* operator new(std::size_t size, std::align_val_t a) { return allocateAlignedOrStop(size, a); }
-void* operator new[](std::size_t size, std::align_val_t a) { return allocateAlignedOrStop(size, a); }
+void* operator new[](std::size_t size, std::align_val_t a) {
+  return allocateAlignedOrStop(size, a);
+}
 void operator delete(void* p) noexcept { std::free(p); }
 void operator delete[](void* p) noexcept { std::free(p); }
 void operator delete(void* p, std::size_t) noexcept { std::free(p); }

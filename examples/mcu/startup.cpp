@@ -62,6 +62,7 @@ struct VectorTable {
 
 // Entries 1–15 of the Armv7-M table; no device interrupt is enabled, so the
 // table stops before them.
+// clang-format off
 extern "C" __attribute__((section(".vectors"), used)) const VectorTable vector_table = {
     __stack_top,
     {
@@ -78,6 +79,7 @@ extern "C" __attribute__((section(".vectors"), used)) const VectorTable vector_t
         unexpectedHandler,                   // PendSV
         SysTick_Handler,
     }};
+// clang-format on
 
 extern "C" void Reset_Handler() {
   // CP10 and CP11 (the FPU) full access; the barriers make the next

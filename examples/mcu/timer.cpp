@@ -49,13 +49,12 @@ std::uint64_t ticksToNanoseconds(std::uint64_t t, std::uint32_t core_hz) {
 }
 
 void countdownLoop(std::uint32_t iterations) {
-  asm volatile(
-      "1:\n\t"
-      "subs %0, %0, #1\n\t"
-      "bne 1b"
-      : "+r"(iterations)
-      :
-      : "cc");
+  asm volatile("1:\n\t"
+               "subs %0, %0, #1\n\t"
+               "bne 1b"
+               : "+r"(iterations)
+               :
+               : "cc");
 }
 
 }  // namespace mcu

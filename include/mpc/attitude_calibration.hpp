@@ -72,17 +72,18 @@ AttitudeMapStatus fitAffine(const Eigen::MatrixBase<DerivedAttitude>& attitudes,
 ///         NotMonotone (the fitted a_z does not strictly increase: not invertible).
 template <typename DerivedThrust, typename DerivedAcceleration, typename DerivedBreakpoints,
           typename Scalar>
-AttitudeMapStatus fitPiecewiseThrust(const Eigen::MatrixBase<DerivedThrust>& thrusts,
-                                     const Eigen::MatrixBase<DerivedAcceleration>& vertical_accelerations,
-                                     const Eigen::MatrixBase<DerivedBreakpoints>& breakpoints,
-                                     PiecewiseThrustFit<Scalar>& out);
+AttitudeMapStatus fitPiecewiseThrust(
+    const Eigen::MatrixBase<DerivedThrust>& thrusts,
+    const Eigen::MatrixBase<DerivedAcceleration>& vertical_accelerations,
+    const Eigen::MatrixBase<DerivedBreakpoints>& breakpoints, PiecewiseThrustFit<Scalar>& out);
 
 /// As above with `segments` equal segments between the smallest and largest sample thrust
 /// (segments + 1 breakpoints, 1 <= segments < max_breakpoints, else InvalidInput).
 template <typename DerivedThrust, typename DerivedAcceleration, typename Scalar>
-AttitudeMapStatus fitPiecewiseThrust(const Eigen::MatrixBase<DerivedThrust>& thrusts,
-                                     const Eigen::MatrixBase<DerivedAcceleration>& vertical_accelerations,
-                                     int segments, PiecewiseThrustFit<Scalar>& out);
+AttitudeMapStatus fitPiecewiseThrust(
+    const Eigen::MatrixBase<DerivedThrust>& thrusts,
+    const Eigen::MatrixBase<DerivedAcceleration>& vertical_accelerations, int segments,
+    PiecewiseThrustFit<Scalar>& out);
 
 namespace detail {
 
@@ -149,10 +150,10 @@ AttitudeMapStatus fitAffine(const Eigen::MatrixBase<DerivedAttitude>& attitudes,
 
 template <typename DerivedThrust, typename DerivedAcceleration, typename DerivedBreakpoints,
           typename Scalar>
-AttitudeMapStatus fitPiecewiseThrust(const Eigen::MatrixBase<DerivedThrust>& thrusts,
-                                     const Eigen::MatrixBase<DerivedAcceleration>& vertical_accelerations,
-                                     const Eigen::MatrixBase<DerivedBreakpoints>& breakpoints,
-                                     PiecewiseThrustFit<Scalar>& out) {
+AttitudeMapStatus fitPiecewiseThrust(
+    const Eigen::MatrixBase<DerivedThrust>& thrusts,
+    const Eigen::MatrixBase<DerivedAcceleration>& vertical_accelerations,
+    const Eigen::MatrixBase<DerivedBreakpoints>& breakpoints, PiecewiseThrustFit<Scalar>& out) {
   constexpr int max_n = PiecewiseThrustCurve<Scalar>::max_breakpoints;
   out = PiecewiseThrustFit<Scalar>{};
   const Eigen::Index k = thrusts.size();
@@ -203,9 +204,10 @@ AttitudeMapStatus fitPiecewiseThrust(const Eigen::MatrixBase<DerivedThrust>& thr
 }
 
 template <typename DerivedThrust, typename DerivedAcceleration, typename Scalar>
-AttitudeMapStatus fitPiecewiseThrust(const Eigen::MatrixBase<DerivedThrust>& thrusts,
-                                     const Eigen::MatrixBase<DerivedAcceleration>& vertical_accelerations,
-                                     int segments, PiecewiseThrustFit<Scalar>& out) {
+AttitudeMapStatus fitPiecewiseThrust(
+    const Eigen::MatrixBase<DerivedThrust>& thrusts,
+    const Eigen::MatrixBase<DerivedAcceleration>& vertical_accelerations, int segments,
+    PiecewiseThrustFit<Scalar>& out) {
   out = PiecewiseThrustFit<Scalar>{};
   detail::DynamicVector<Scalar> thrust;
   if (segments < 1 || segments >= PiecewiseThrustCurve<Scalar>::max_breakpoints ||

@@ -165,7 +165,8 @@ struct PiecewiseThrustCurve {
   /// Breakpoints in use: 0 = no curve (the affine m_z, c_z apply), else 2 ... max_breakpoints.
   int count = 0;
   /// Thrust at each breakpoint, N, strictly increasing (first `count` entries used).
-  Eigen::Matrix<Scalar, max_breakpoints, 1> thrust = Eigen::Matrix<Scalar, max_breakpoints, 1>::Zero();
+  Eigen::Matrix<Scalar, max_breakpoints, 1> thrust =
+      Eigen::Matrix<Scalar, max_breakpoints, 1>::Zero();
   /// Vertical acceleration at each breakpoint, m/s^2, strictly increasing for the map's inverse.
   Eigen::Matrix<Scalar, max_breakpoints, 1> acceleration =
       Eigen::Matrix<Scalar, max_breakpoints, 1>::Zero();
@@ -280,8 +281,9 @@ class AttitudeThrustMap {
   /// @param[out] out          attitude and thrust; always finite.
   /// @param[in]  yaw          desired yaw psi, rad (eq. 22 is yaw = 0).
   /// @return Success, Limited, BelowFreeFall, InvalidInput, InvalidCoefficients or InvalidSettings.
-  AttitudeMapStatus affine(const Vector3& acceleration, const AffineCoefficients<Scalar>& coefficients,
-                           Command& out, Scalar yaw = Scalar(0)) const;
+  AttitudeMapStatus affine(const Vector3& acceleration,
+                           const AffineCoefficients<Scalar>& coefficients, Command& out,
+                           Scalar yaw = Scalar(0)) const;
 
   /// Rigid-body force model, the inverse of exact(): a = (T/m) R_WB e_z - g e_z from the command's
   /// roll, pitch, yaw and thrust.
@@ -310,10 +312,10 @@ class AttitudeThrustMap {
   /// Fills yaw-wrapped angles, thrust, normalised thrust and quaternion.
   void fill(Command& out, Scalar roll, Scalar pitch, Scalar yaw, Scalar thrust, bool limited) const;
 
-  Settings settings_;                  ///< as given
-  AttitudeMapStatus status_;           ///< validate(settings_)
-  Scalar tan_max_tilt_ = Scalar(0);    ///< tan(max_tilt)
-  Scalar fallback_thrust_ = Scalar(0);  ///< hover thrust m g, N (sanitised if settings invalid)
+  Settings settings_;                       ///< as given
+  AttitudeMapStatus status_;                ///< validate(settings_)
+  Scalar tan_max_tilt_ = Scalar(0);         ///< tan(max_tilt)
+  Scalar fallback_thrust_ = Scalar(0);      ///< hover thrust m g, N (sanitised if settings invalid)
   Scalar fallback_normalised_ = Scalar(0);  ///< hover normalised thrust (sanitised)
 };
 

@@ -19,9 +19,9 @@ namespace mpc {
 template <typename Scalar, int N>
 struct QuadraticCost {
   static constexpr int num_inputs = input_size * N;
-  detail::Matrix<Scalar, num_inputs, num_inputs> hessian;                    ///< H, 3N×3N
-  detail::Matrix<Scalar, num_inputs, state_size> gradient_from_state;        ///< F_x, 3N×6
-  detail::Matrix<Scalar, num_inputs, num_inputs> gradient_from_reference;    ///< F_r, 3N×3N
+  detail::Matrix<Scalar, num_inputs, num_inputs> hessian;                       ///< H, 3N×3N
+  detail::Matrix<Scalar, num_inputs, state_size> gradient_from_state;           ///< F_x, 3N×6
+  detail::Matrix<Scalar, num_inputs, num_inputs> gradient_from_reference;       ///< F_r, 3N×3N
   detail::Matrix<Scalar, num_inputs, input_size> gradient_from_previous_input;  ///< F_u, 3N×3
 
   void allocate() {

@@ -33,7 +33,8 @@ struct NedFrdSetpoint {
   Scalar thrust_body_z = Scalar(0);
   /// Normalised thrust in [0, 1]: MAVLink SET_ATTITUDE_TARGET.thrust.
   Scalar thrust_normalised = Scalar(0);
-  /// (0, 0, -thrust_normalised): MAVLink thrust_body[3] / PX4 vehicle_attitude_setpoint.thrust_body.
+  /// (0, 0, -thrust_normalised): MAVLink thrust_body[3] / PX4
+  /// vehicle_attitude_setpoint.thrust_body.
   Eigen::Matrix<Scalar, 3, 1> thrust_body_normalised = Eigen::Matrix<Scalar, 3, 1>::Zero();
 };
 
@@ -62,9 +63,11 @@ AttitudeMapStatus toNedFrd(const AttitudeThrustMap<Scalar>& map,
   // pi about (1, 1, 0)/sqrt(2) swaps x and y and flips z, which is ENU -> NED.
   const Eigen::Quaternion<Scalar> frd_to_flu(Scalar(0), Scalar(1), Scalar(0), Scalar(0));
   const Eigen::Quaternion<Scalar> world_to_ned =
-      world == WorldFrame::EastNorthUp ? Eigen::Quaternion<Scalar>(Scalar(0), r, r, Scalar(0))
-                                       : Eigen::Quaternion<Scalar>(Scalar(0), Scalar(1), Scalar(0), Scalar(0));
-  const Eigen::Quaternion<Scalar> q_wb = detail::quaternionFromZyx(source.roll, source.pitch, source.yaw);
+      world == WorldFrame::EastNorthUp
+          ? Eigen::Quaternion<Scalar>(Scalar(0), r, r, Scalar(0))
+          : Eigen::Quaternion<Scalar>(Scalar(0), Scalar(1), Scalar(0), Scalar(0));
+  const Eigen::Quaternion<Scalar> q_wb =
+      detail::quaternionFromZyx(source.roll, source.pitch, source.yaw);
   Eigen::Quaternion<Scalar> q = world_to_ned * q_wb * frd_to_flu;
   q.normalize();
   if (q.w() < Scalar(0)) {
@@ -73,15 +76,17 @@ AttitudeMapStatus toNedFrd(const AttitudeThrustMap<Scalar>& map,
   out.attitude = q;
   // F Rx(phi) F = Rx(phi), F Ry(theta) F = Ry(-theta), F Rz(psi) F = Rz(-psi), and the ENU axes
   // change adds a +90 deg yaw on the left.
-  const Scalar yaw_offset = world == WorldFrame::EastNorthUp ? detail::pi<Scalar>() / Scalar(2) : Scalar(0);
+  const Scalar yaw_offset =
+      world == WorldFrame::EastNorthUp ? detail::pi<Scalar>() / Scalar(2) : Scalar(0);
   out.roll = detail::wrapAngle(source.roll);
   out.pitch = detail::wrapAngle(-source.pitch);
   out.yaw = detail::wrapAngle(yaw_offset - source.yaw);
   const Scalar thrust = std::max(source.thrust, Scalar(0));
   out.thrust_body_z = -thrust;
-  out.thrust_normalised =
-      status == AttitudeMapStatus::Success ? map.normalisedThrust(thrust) : source.thrust_normalised;
-  out.thrust_body_normalised = Eigen::Matrix<Scalar, 3, 1>(Scalar(0), Scalar(0), -out.thrust_normalised);
+  out.thrust_normalised = status == AttitudeMapStatus::Success ? map.normalisedThrust(thrust)
+                                                               : source.thrust_normalised;
+  out.thrust_body_normalised =
+      Eigen::Matrix<Scalar, 3, 1>(Scalar(0), Scalar(0), -out.thrust_normalised);
   return status;
 }
 

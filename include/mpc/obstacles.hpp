@@ -123,8 +123,9 @@ template <typename Scalar>
 Position<Scalar> closestToOrigin(const Position<Scalar>& a, const Position<Scalar>& b) {
   const Scalar scale = std::max(a.cwiseAbs().maxCoeff(), b.cwiseAbs().maxCoeff());
   if (!(scale > Scalar(0)) || !std::isfinite(scale)) {
-    return scale == Scalar(0) ? Position<Scalar>::Zero()
-                              : Position<Scalar>::Constant(std::numeric_limits<Scalar>::quiet_NaN());
+    return scale == Scalar(0)
+               ? Position<Scalar>::Zero()
+               : Position<Scalar>::Constant(std::numeric_limits<Scalar>::quiet_NaN());
   }
   const Position<Scalar> sa = a / scale;
   const Position<Scalar> chord = b / scale - sa;

@@ -81,8 +81,8 @@ class Planner {
   /// axes, the QP workspace for a dense H.
   template <typename DerivedQ, typename DerivedR, typename DerivedS>
   PlannerSetupStatus setWeightMatrices(const Eigen::MatrixBase<DerivedQ>& q,
-                                  const Eigen::MatrixBase<DerivedR>& r,
-                                  const Eigen::MatrixBase<DerivedS>& s);
+                                       const Eigen::MatrixBase<DerivedR>& r,
+                                       const Eigen::MatrixBase<DerivedS>& s);
 
   /// Replaces the obstacle set (at most MaxObstacles, each isValid()).
   /// Refused sets return InvalidObstacle and leave the old set in place.
@@ -208,7 +208,7 @@ class Planner {
   std::optional<FullCost> full_;  ///< after setWeightMatrices()
   QpVector lower_, upper_;        ///< input bounds (eq. 16), then s ∈ [0, ∞)
   Solver qp_;
-  int budget_ = 0;                ///< active-set changes per step
+  int budget_ = 0;  ///< active-set changes per step
 
   // Between steps.
   std::array<ObstacleType, static_cast<std::size_t>(MaxObstacles)> obstacles_{};
@@ -216,11 +216,11 @@ class Planner {
   PathSmoother<Scalar> smoother_;
   InputVector previous_input_ = InputVector::Zero();
   bool has_plan_ = false;
-  int plan_reuses_ = 0;  ///< consecutive steps on the previous plan
-  std::array<ObstacleRowInfo, max_rows> last_rows_{};  ///< the previous step's rows …
+  int plan_reuses_ = 0;                                 ///< consecutive steps on the previous plan
+  std::array<ObstacleRowInfo, max_rows> last_rows_{};   ///< the previous step's rows …
   std::array<signed char, max_rows> last_row_sides_{};  ///< … and their final QP sides
   int last_num_rows_ = 0;
-  detail::Vector<Scalar, num_inputs> plan_inputs_;      ///< the last plan's inputs
+  detail::Vector<Scalar, num_inputs> plan_inputs_;     ///< the last plan's inputs
   detail::Matrix<Scalar, state_size, N> plan_states_;  ///< 6×N, the last plan x̂₁ … x̂_N
 
   // Workspace of a step.
@@ -228,13 +228,13 @@ class Planner {
   QpVector gradient_;  ///< f, then the slack's price (0 in the hard QP)
   QpVector inputs_;    ///< Û being evaluated, then s
   detail::Matrix<Scalar, position_size, N> points_;  ///< 3×N, linearisation point per sample
-  RowsTransposed rows_t_;           ///< obstacle rows aᵀ, then the slack's coefficient
-  RowsTransposed hard_directions_;  ///< H⁻¹aᵀ per row, slack entry 0
+  RowsTransposed rows_t_;            ///< obstacle rows aᵀ, then the slack's coefficient
+  RowsTransposed hard_directions_;   ///< H⁻¹aᵀ per row, slack entry 0
   RowBounds row_lower_, row_upper_;  ///< r + nᵀ(O − C A^i x₀) and +inf
   typename Solver::ActiveSet warm_;  ///< shifted active set for the next solve
   int remaining_ = 0;                ///< active-set changes left this step
   bool row_overflow_ = false;
-  bool rows_dropped_ = false;     ///< this step's hard QP was solved without its rows
+  bool rows_dropped_ = false;  ///< this step's hard QP was solved without its rows
   // The clock: the last step's time (the previous plan starts there) and how
   // far this step is from it, in whole stages plus a fraction of h.
   Scalar plan_time_ = Scalar(0);

@@ -29,9 +29,9 @@ template <typename Scalar>
 struct PlannerConfig {
   using Vector3 = Eigen::Matrix<Scalar, 3, 1>;
   // -- model and cost (eq. 1, 11)
-  Scalar sampling_time = Scalar(0.2);                            ///< h, s
-  Vector3 tracking_weight = Vector3::Constant(Scalar(1));        ///< diag of Q per axis
-  Vector3 input_weight = Vector3::Constant(Scalar(0.04));        ///< diag of R per axis
+  Scalar sampling_time = Scalar(0.2);                              ///< h, s
+  Vector3 tracking_weight = Vector3::Constant(Scalar(1));          ///< diag of Q per axis
+  Vector3 input_weight = Vector3::Constant(Scalar(0.04));          ///< diag of R per axis
   Vector3 input_change_weight = Vector3::Constant(Scalar(0.005));  ///< diag of S per axis
   // -- input bounds (eq. 16), per axis, m/s²
   Vector3 input_lower = Vector3::Constant(Scalar(-1));

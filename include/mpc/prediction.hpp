@@ -12,9 +12,9 @@ namespace mpc {
 /// exceed Eigen's fixed-size limit; `allocate()` sizes them once.
 template <typename Scalar, int N>
 struct PredictionMatrices {
-  detail::Matrix<Scalar, state_size * N, state_size> state_from_state;  ///< A', 6N×6
-  detail::Matrix<Scalar, state_size * N, input_size * N> state_from_input;  ///< B', 6N×3N
-  detail::Matrix<Scalar, position_size * N, state_size> position_from_state;  ///< C'A', 3N×6
+  detail::Matrix<Scalar, state_size * N, state_size> state_from_state;            ///< A', 6N×6
+  detail::Matrix<Scalar, state_size * N, input_size * N> state_from_input;        ///< B', 6N×3N
+  detail::Matrix<Scalar, position_size * N, state_size> position_from_state;      ///< C'A', 3N×6
   detail::Matrix<Scalar, position_size * N, input_size * N> position_from_input;  ///< C'B', 3N×3N
 
   void allocate() {
@@ -44,7 +44,7 @@ void predictionMatrices(Scalar h, PredictionMatrices<Scalar, N>& out) {
   for (int d = 0; d < N; ++d) {
     for (int j = 0; j + d < N; ++j) {
       out.state_from_input.template block<state_size, input_size>(state_size * (j + d),
-                                                                   input_size * j) = block;
+                                                                  input_size * j) = block;
     }
     block = a * block;
   }

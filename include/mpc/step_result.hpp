@@ -26,17 +26,17 @@ template <typename Scalar, int N, int MaxRows>
 struct StepResult {
   PlannerStatus status = PlannerStatus::NotRun;
   Fallback fallback = Fallback::None;
-  QpStatus hard_qp = QpStatus::NotRun;  ///< the last hard solve (NotRun: none this step)
-  QpStatus soft_qp = QpStatus::NotRun;  ///< the last soft solve (NotRun: none this step)
+  QpStatus hard_qp = QpStatus::NotRun;            ///< the last hard solve (NotRun: none this step)
+  QpStatus soft_qp = QpStatus::NotRun;            ///< the last soft solve (NotRun: none this step)
   Input<Scalar> command = Input<Scalar>::Zero();  ///< û₀: the acceleration to apply, m/s²
   detail::Matrix<Scalar, input_size, N> planned_inputs;    ///< 3×N, û₀ … û_{N−1}
   detail::Matrix<Scalar, state_size, N> predicted_states;  ///< 6×N, x̂₁ … x̂_N
-  SmoothingDecision<Scalar> smoothing;  ///< fed state, APS error, reset
-  int num_rows = 0;                     ///< obstacle rows built (in the final QP unless dropped)
+  SmoothingDecision<Scalar> smoothing;                     ///< fed state, APS error, reset
+  int num_rows = 0;  ///< obstacle rows built (in the final QP unless dropped)
   std::array<ObstacleRowInfo, MaxRows> rows{};  ///< the first num_rows are used
-  int qp_solves = 0;                    ///< QP solves this step (1 + refinements + soft)
-  int active_set_changes = 0;           ///< summed over this step's solves (the budget's unit)
-  QpInfo<Scalar> qp;                    ///< info of the last QP solve
+  int qp_solves = 0;                            ///< QP solves this step (1 + refinements + soft)
+  int active_set_changes = 0;  ///< summed over this step's solves (the budget's unit)
+  QpInfo<Scalar> qp;           ///< info of the last QP solve
   /// min over spheres of the plan's distance minus r (negative: inside), m: with
   /// continuous_clearance a lower bound over its whole path from the fed
   /// state on (pathClearanceBound), else over its samples ‖ŷᵢ − Oᵢ‖

@@ -13,9 +13,9 @@ namespace mpc {
 /// with s = 2π t / period. Paper: c = 1 m, period 20 s, height 0.75 m.
 template <typename Scalar>
 struct Lemniscate {
-  Scalar focus_distance = Scalar(1);  ///< c, centre-to-focus distance, m
-  Scalar period = Scalar(20);         ///< one loop, s
-  Scalar height = Scalar(0.75);       ///< z of the whole path, m
+  Scalar focus_distance = Scalar(1);                   ///< c, centre-to-focus distance, m
+  Scalar period = Scalar(20);                          ///< one loop, s
+  Scalar height = Scalar(0.75);                        ///< z of the whole path, m
   Position<Scalar> centre = Position<Scalar>::Zero();  ///< added to every point
 
   /// Position at time t (s).

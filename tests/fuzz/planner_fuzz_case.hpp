@@ -95,8 +95,8 @@ mpc::PlannerConfig<Scalar> decodeConfig(Bytes& in) {
   using L = Limits<Scalar>;
   mpc::PlannerConfig<Scalar> c;
   const unsigned flags = in.byte();
-  c.row_policy = flags & 1u ? mpc::ObstacleRowPolicy::FirstCollision
-                            : mpc::ObstacleRowPolicy::EveryCollision;
+  c.row_policy =
+      flags & 1u ? mpc::ObstacleRowPolicy::FirstCollision : mpc::ObstacleRowPolicy::EveryCollision;
   c.smoothing = flags & 2u ? mpc::SmoothingMode::Continuous : mpc::SmoothingMode::Asynchronous;
   c.aps_measured_near_obstacles = (flags & 4u) == 0;
   if (flags & 64u) {  // the paper's row rules
@@ -118,6 +118,7 @@ mpc::PlannerConfig<Scalar> decodeConfig(Bytes& in) {
   for (int k = 0; k < mutations; ++k) {
     const int field = in.below(17);
     const int a = field % 3;
+    // clang-format off
     switch (field) {
       case 0: case 1: case 2: c.tracking_weight(a) = mutate(in, c.tracking_weight(a)); break;
       case 3: case 4: case 5: c.input_weight(a) = mutate(in, c.input_weight(a)); break;
@@ -133,6 +134,7 @@ mpc::PlannerConfig<Scalar> decodeConfig(Bytes& in) {
       case 15: c.qp.dual_tolerance = mutate(in, c.qp.dual_tolerance); break;
       default: c.qp.pivot_tolerance = mutate(in, c.qp.pivot_tolerance); break;
     }
+    // clang-format on
   }
   // Bounds, per axis.
   const unsigned bounds = in.byte();
@@ -140,6 +142,7 @@ mpc::PlannerConfig<Scalar> decodeConfig(Bytes& in) {
     for (int a = 0; a < 3; ++a) {
       const double lo = -0.1 - 3.0 * std::abs(in.unit());
       const double hi = 0.1 + 3.0 * std::abs(in.unit());
+      // clang-format off
       switch (in.below(12)) {
         case 0: c.input_lower(a) = Scalar(hi); c.input_upper(a) = Scalar(lo); break;  // crossed
         case 1: c.input_lower(a) = c.input_upper(a) = Scalar(lo); break;             // equal
@@ -154,6 +157,7 @@ mpc::PlannerConfig<Scalar> decodeConfig(Bytes& in) {
         case 7: c.input_lower(a) = Scalar(0); c.input_upper(a) = Scalar(0); break;
         default: c.input_lower(a) = Scalar(lo); c.input_upper(a) = Scalar(hi); break;
       }
+      // clang-format on
     }
   }
   // Work.
@@ -212,7 +216,10 @@ mpc::Obstacle<Scalar> decodeObstacle(Bytes& in, const Vec3<Scalar>& base,
     case 5:
       for (int a = 0; a < 3; ++a) o.centre(a) = offset(a) < 0 ? -L::far() : L::far();
       break;
-    case 6: o.centre = base; o.centre(in.below(3)) = L::nan(); break;
+    case 6:
+      o.centre = base;
+      o.centre(in.below(3)) = L::nan();
+      break;
     case 7:
       for (int a = 0; a < 3; ++a) o.centre(a) = special<Scalar>(in);
       break;
@@ -220,7 +227,9 @@ mpc::Obstacle<Scalar> decodeObstacle(Bytes& in, const Vec3<Scalar>& base,
   }
   // Velocity.
   switch (in.below(8)) {
-    case 0: o.velocity = Vec3<Scalar>(Scalar(in.unit()), Scalar(in.unit()), Scalar(in.unit())); break;
+    case 0:
+      o.velocity = Vec3<Scalar>(Scalar(in.unit()), Scalar(in.unit()), Scalar(in.unit()));
+      break;
     case 1: o.velocity = Vec3<Scalar>(Scalar(-2), Scalar(0), Scalar(0)); break;
     case 2: o.velocity(in.below(3)) = in.byte() & 1u ? L::far() : L::huge(); break;
     case 3: o.velocity(in.below(3)) = L::nan(); break;
@@ -249,12 +258,12 @@ std::string describe(const mpc::PlannerConfig<Scalar>& c) {
     << " policy=" << mpc::toString(c.row_policy) << " smoothing=" << mpc::toString(c.smoothing)
     << " aps_near=" << c.aps_measured_near_obstacles << " margin=" << double(c.activation_margin)
     << " first_rows=" << c.rows_at_first_step << " last_row=" << c.extrapolate_last_sample
-    << " infeasible=" << mpc::toString(c.infeasible_rows)
-    << " aps=" << double(c.aps_threshold) << " slack=" << double(c.slack_penalty) << "/"
-    << double(c.slack_weight) << " braking=" << double(c.braking_time)
-    << " refinements=" << c.max_refinements << " reuse=" << c.max_plan_reuse
-    << " budget=" << c.active_set_budget << " qp.max_iterations=" << c.qp.max_iterations
-    << " qp.max_rebuilds=" << c.qp.max_rebuilds << " qp.refinement_steps=" << c.qp.refinement_steps;
+    << " infeasible=" << mpc::toString(c.infeasible_rows) << " aps=" << double(c.aps_threshold)
+    << " slack=" << double(c.slack_penalty) << "/" << double(c.slack_weight)
+    << " braking=" << double(c.braking_time) << " refinements=" << c.max_refinements
+    << " reuse=" << c.max_plan_reuse << " budget=" << c.active_set_budget
+    << " qp.max_iterations=" << c.qp.max_iterations << " qp.max_rebuilds=" << c.qp.max_rebuilds
+    << " qp.refinement_steps=" << c.qp.refinement_steps;
   return s.str();
 }
 
@@ -269,6 +278,7 @@ std::string describe(const std::vector<mpc::Obstacle<Scalar>>& obstacles) {
   return s.str();
 }
 
+// clang-format off
 inline bool knownStatus(mpc::PlannerStatus s) {
   using S = mpc::PlannerStatus;
   switch (s) {
@@ -277,11 +287,13 @@ inline bool knownStatus(mpc::PlannerStatus s) {
     case S::PreviousPlanUsed: case S::Braking: case S::BudgetExhausted: case S::InvalidState:
     case S::InvalidReference: case S::InvalidTime: case S::InvalidConfig:
       return true;
-    default: return false;  // NotRun and InvalidObstacle never come from step()
+    default: return false;  // NotRun never comes from step()
   }
 }
+// clang-format on
 
 /// The fallbacks a status allows (planner.hpp's documentation).
+// clang-format off
 inline bool fallbackMatches(mpc::PlannerStatus s, mpc::Fallback f) {
   using S = mpc::PlannerStatus;
   using F = mpc::Fallback;
@@ -298,6 +310,7 @@ inline bool fallbackMatches(mpc::PlannerStatus s, mpc::Fallback f) {
     default: return false;
   }
 }
+// clang-format on
 
 template <int N, typename Scalar>
 std::string runTyped(Bytes& in) {
@@ -325,8 +338,8 @@ std::string runTyped(Bytes& in) {
   const mpc::PlannerSetupStatus set = planner.setObstacles(wanted);
   std::string context = std::string(L::is_float ? "float" : "double") + " N=" + std::to_string(N) +
                         " config{" + describe(config) + "} accepted=" + std::to_string(accepted) +
-                        " configIssue=" + mpc::toString(planner.configIssue()) +
-                        " obstacles{" + describe(wanted) + "} setObstacles=" + mpc::toString(set);
+                        " configIssue=" + mpc::toString(planner.configIssue()) + " obstacles{" +
+                        describe(wanted) + "} setObstacles=" + mpc::toString(set);
   if ((set == mpc::PlannerSetupStatus::Success) != all_valid) {
     return "setObstacles returned " + std::string(mpc::toString(set)) + " for a set that is " +
            (all_valid ? "valid" : "invalid") + "; " + context;
@@ -372,14 +385,12 @@ std::string runTyped(Bytes& in) {
     // The reference: 3×N, a stacked 3N vector, or the wrong size.
     const unsigned ref_kind = in.byte();
     Dyn ref(3, N);
-    const Vec3<Scalar> from = state.template head<3>().allFinite() ? Vec3<Scalar>(state.template head<3>())
-                                                                   : base;
+    const Vec3<Scalar> from =
+        state.template head<3>().allFinite() ? Vec3<Scalar>(state.template head<3>()) : base;
     for (int j = 0; j < N; ++j) {
       switch (ref_kind % 8) {
         case 0: ref.col(j) = goal; break;
-        case 1:
-          ref.col(j) = from + (Scalar(j + 1) / Scalar(N)) * (goal - from);
-          break;
+        case 1: ref.col(j) = from + (Scalar(j + 1) / Scalar(N)) * (goal - from); break;
         default: {
           const Scalar t = Scalar(j + 1) * (std::isfinite(double(h)) ? h : Scalar(0.2));
           ref.col(j) = from + Vec3<Scalar>(std::min(t, Scalar(5)), Scalar(0), Scalar(0));
@@ -421,11 +432,11 @@ std::string runTyped(Bytes& in) {
       }
     }
     const bool time_refused = !(when == when) || (clock_started && !(when > clock));
-    const mpc::PlannerStatus status = timed ? planner.step(when, state, ref)
-                                            : planner.step(state, ref);
+    const mpc::PlannerStatus status =
+        timed ? planner.step(when, state, ref) : planner.step(state, ref);
     const auto& r = planner.result();
-    const bool clock_moved = status != mpc::PlannerStatus::InvalidConfig &&
-                             status != mpc::PlannerStatus::InvalidTime;
+    const bool clock_moved =
+        status != mpc::PlannerStatus::InvalidConfig && status != mpc::PlannerStatus::InvalidTime;
     if (clock_moved) {
       if (!clock_started) stamp = when;
       clock_started = true;
@@ -433,16 +444,16 @@ std::string runTyped(Bytes& in) {
     }
     history << " step" << k << "{x=" << vecString(state) << " ref0=" << vecString(ref.col(0))
             << " refshape=" << ref.rows() << "x" << ref.cols() << " t=" << double(when)
-            << (timed ? " timed" : "") << " -> " << mpc::toString(r.status)
-            << "/" << mpc::toString(r.fallback) << " hard=" << mpc::toString(r.hard_qp)
+            << (timed ? " timed" : "") << " -> " << mpc::toString(r.status) << "/"
+            << mpc::toString(r.fallback) << " hard=" << mpc::toString(r.hard_qp)
             << " soft=" << mpc::toString(r.soft_qp) << " rows=" << r.num_rows
             << " solves=" << r.qp_solves << " changes=" << r.active_set_changes
             << " min_clearance=" << double(r.min_clearance) << " u=" << vecString(r.command)
             << " fed=" << vecString(r.smoothing.fed_state) << "}";
     if (std::getenv("MPC_PLANNER_FUZZ_TRACE") != nullptr) {  // coverage of the decoder
       std::fprintf(stderr, "trace: %s N=%d accepted=%d obstacles=%d status=%s rows=%d\n",
-                   L::is_float ? "float" : "double", N, int(accepted),
-                   int(obstacles.size()), mpc::toString(status), r.num_rows);
+                   L::is_float ? "float" : "double", N, int(accepted), int(obstacles.size()),
+                   mpc::toString(status), r.num_rows);
     }
     const auto fail = [&](const std::string& what) {
       return "step " + std::to_string(k) + ": " + what + "; " + context + ";" + history.str();
@@ -468,7 +479,8 @@ std::string runTyped(Bytes& in) {
     if (accepted && clock_moved && planner.time() != when) {
       return fail("time() " + std::to_string(double(planner.time())) + " is not the step's");
     }
-    if (accepted && !time_refused && !state.allFinite() && status != mpc::PlannerStatus::InvalidState) {
+    if (accepted && !time_refused && !state.allFinite() &&
+        status != mpc::PlannerStatus::InvalidState) {
       return fail("non-finite state but status is not InvalidState");
     }
     if (accepted && !time_refused && state.allFinite() && !right_size &&
@@ -486,7 +498,8 @@ std::string runTyped(Bytes& in) {
     }
     if (!r.command.allFinite()) return fail("command not finite");
     if (!r.planned_inputs.allFinite()) return fail("planned_inputs not finite");
-    if (!r.predicted_states.allFinite() && !skipped("nonfinite-plan")) return fail("predicted_states not finite");
+    if (!r.predicted_states.allFinite() && !skipped("nonfinite-plan"))
+      return fail("predicted_states not finite");
     if (r.command != r.planned_inputs.col(0)) return fail("command differs from planned_inputs(0)");
     if (accepted) {
       for (int j = 0; j < N; ++j) {
@@ -527,15 +540,14 @@ std::string runTyped(Bytes& in) {
           if (!(gap >= -tol)) {
             std::ostringstream s;
             s.precision(12);
-            s << "clean step but sample " << i << " is " << double(-gap) << " inside obstacle "
-              << o << " (tolerance " << double(tol) << ", min_clearance "
-              << double(r.min_clearance) << ")";
+            s << "clean step but sample " << i << " is " << double(-gap) << " inside obstacle " << o
+              << " (tolerance " << double(tol) << ", min_clearance " << double(r.min_clearance)
+              << ")";
             return fail(s.str());
           }
         }
       }
     }
-
   }
   return "";
 }

@@ -77,18 +77,18 @@ inline Case decode(const std::uint8_t* data, std::size_t size) {
       }
       break;
     }
-    default:
-      c.H = g * g.transpose() + (0.1 + std::abs(in.unit())) * MatrixD::Identity(n, n);
-      break;
+    default: c.H = g * g.transpose() + (0.1 + std::abs(in.unit())) * MatrixD::Identity(n, n); break;
   }
   if (shape != 0) {
-    const double scale = std::pow(10.0, in.below(2 * (c.use_float ? 8 : 20) + 1) - (c.use_float ? 8 : 20));
+    const double scale =
+        std::pow(10.0, in.below(2 * (c.use_float ? 8 : 20) + 1) - (c.use_float ? 8 : 20));
     c.H = (scale * c.H).eval();
     c.H = (0.5 * (c.H + c.H.transpose())).eval();
   }
   // f at its own scale.
   c.f = VectorD(n);
-  const double f_scale = std::pow(10.0, in.below(2 * (c.use_float ? 8 : 20) + 1) - (c.use_float ? 8 : 20));
+  const double f_scale =
+      std::pow(10.0, in.below(2 * (c.use_float ? 8 : 20) + 1) - (c.use_float ? 8 : 20));
   for (int i = 0; i < n; ++i) c.f(i) = f_scale * in.number(max_exp);
   // Bounds.
   c.lb = VectorD::Constant(n, -kInf);
@@ -97,11 +97,13 @@ inline Case decode(const std::uint8_t* data, std::size_t size) {
     const int kind = in.below(6);
     const double v = in.number(max_exp);
     const double w = std::abs(in.number(max_exp));
+    // clang-format off
     if (kind == 1) c.lb(i) = v;
     if (kind == 2) c.ub(i) = v;
     if (kind == 3) { c.lb(i) = v; c.ub(i) = v + w; }
     if (kind == 4) { c.lb(i) = v; c.ub(i) = v; }
     if (kind == 5) { c.lb(i) = v; c.ub(i) = v - w; }  // lb > ub unless w = 0: refused
+    // clang-format on
   }
   // Rows: random, zero, duplicated, scaled or negated copies, bound-parallel.
   c.A = RowMajorD::Zero(m, n);
@@ -109,7 +111,8 @@ inline Case decode(const std::uint8_t* data, std::size_t size) {
   c.uA = VectorD::Constant(m, kInf);
   for (int k = 0; k < m; ++k) {
     const int kind = in.below(8);
-    const double row_scale = std::pow(10.0, in.below(2 * (c.use_float ? 6 : 10) + 1) - (c.use_float ? 6 : 10));
+    const double row_scale =
+        std::pow(10.0, in.below(2 * (c.use_float ? 6 : 10) + 1) - (c.use_float ? 6 : 10));
     if (kind == 1) {
       // zero row
     } else if (kind == 2 && k > 0) {
@@ -125,10 +128,12 @@ inline Case decode(const std::uint8_t* data, std::size_t size) {
     const int sides = in.below(5);
     const double v = row_scale * in.number(max_exp);
     const double w = row_scale * std::abs(in.number(max_exp));
+    // clang-format off
     if (sides == 0) c.lA(k) = v;
     if (sides == 1) c.uA(k) = v;
     if (sides == 2) { c.lA(k) = v; c.uA(k) = v + w; }
     if (sides == 3) { c.lA(k) = v; c.uA(k) = v; }
+    // clang-format on
   }
   return c;
 }
@@ -165,7 +170,8 @@ std::string solveAndJudge(Solver& solver, const Case& c) {
   char message[256];
   auto check = [&](mpc::QpStatus status, const char* which) -> std::string {
     const auto& info = solver.info();
-    if (info.status != status) return std::string(which) + ": info().status differs from the return";
+    if (info.status != status)
+      return std::string(which) + ": info().status differs from the return";
     if (!solver.solution().allFinite() || !solver.boundMultipliers().allFinite() ||
         !solver.rowMultipliers().allFinite()) {
       return std::string(which) + ": a non-finite value left the solver";
@@ -223,7 +229,8 @@ std::string solveAndJudge(Solver& solver, const Case& c) {
           }
           robust = td * nc.cwiseAbs().dot(strict.x.cwiseAbs()) <= 100 * tp * (nc.norm() + side);
         }
-        if (robust) return std::string(which) + ": Infeasible, but the enumeration found the optimum";
+        if (robust)
+          return std::string(which) + ": Infeasible, but the enumeration found the optimum";
       }
     }
     return std::string();

@@ -68,9 +68,9 @@ int run(const char* path) {
   float lemniscate_difference = 0.0f;
   for (int k = 0; k < Scenario::steps + N; ++k) {
     const float t = static_cast<float>(k) * Scenario::sampling_time;
-    lemniscate_difference = std::fmax(
-        lemniscate_difference,
-        (scenario.lemniscate()(t) - library_lemniscate(t)).cwiseAbs().maxCoeff());
+    lemniscate_difference =
+        std::fmax(lemniscate_difference,
+                  (scenario.lemniscate()(t) - library_lemniscate(t)).cwiseAbs().maxCoeff());
   }
 
   std::fprintf(out, "inline constexpr unsigned char status[steps] = {");
@@ -87,11 +87,10 @@ int run(const char* path) {
     std::fprintf(stderr, "obstacle_trace: cannot write %s\n", path);
     return 1;
   }
-  std::printf(
-      "host: N=%d scalar=float steps=%d clean_steps=%d steps_with_rows=%d "
-      "rmse_after_takeoff=%.4f min_distance_samples=%.6f lemniscate_vs_mpc=%.1e\n",
-      N, Scenario::steps, clean, with_rows, std::sqrt(sse_after_takeoff / after_takeoff),
-      min_distance, static_cast<double>(lemniscate_difference));
+  std::printf("host: N=%d scalar=float steps=%d clean_steps=%d steps_with_rows=%d "
+              "rmse_after_takeoff=%.4f min_distance_samples=%.6f lemniscate_vs_mpc=%.1e\n",
+              N, Scenario::steps, clean, with_rows, std::sqrt(sse_after_takeoff / after_takeoff),
+              min_distance, static_cast<double>(lemniscate_difference));
   return 0;
 }
 

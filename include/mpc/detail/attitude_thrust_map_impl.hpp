@@ -108,7 +108,7 @@ AttitudeMapStatus AttitudeThrustMap<Scalar>::exact(const Vector3& acceleration, 
   // Attitude with body z along (h_x, h_y, v) in the heading frame, where R = Ry(theta) Rx(phi)
   // gives body z = (cos phi sin theta, -sin phi, cos phi cos theta). v > 0 keeps both angles in
   // (-pi/2, pi/2), away from the Euler singularity.
-  const Scalar xz = std::hypot(h_x, v);   // = T cos(phi)
+  const Scalar xz = std::hypot(h_x, v);  // = T cos(phi)
   const Scalar pitch = std::atan2(h_x, v);
   const Scalar roll = std::atan2(-h_y, xz);
   const Scalar thrust = std::hypot(xz, h_y);
@@ -169,7 +169,8 @@ AttitudeMapStatus AttitudeThrustMap<Scalar>::affine(const Vector3& acceleration,
 }
 
 template <typename Scalar>
-AttitudeMapStatus AttitudeThrustMap<Scalar>::acceleration(const Command& command, Vector3& out) const {
+AttitudeMapStatus AttitudeThrustMap<Scalar>::acceleration(const Command& command,
+                                                          Vector3& out) const {
   out.setZero();
   if (status_ != AttitudeMapStatus::Success) {
     return AttitudeMapStatus::InvalidSettings;
@@ -177,8 +178,8 @@ AttitudeMapStatus AttitudeThrustMap<Scalar>::acceleration(const Command& command
   if (!detail::allFiniteScalars(command.roll, command.pitch, command.yaw, command.thrust)) {
     return AttitudeMapStatus::InvalidInput;
   }
-  const Vector3 a = detail::rigidBodyAcceleration(command.roll, command.pitch, command.yaw,
-                                                  command.thrust, settings_.mass, settings_.gravity);
+  const Vector3 a = detail::rigidBodyAcceleration(
+      command.roll, command.pitch, command.yaw, command.thrust, settings_.mass, settings_.gravity);
   if (!a.allFinite()) {
     return AttitudeMapStatus::InvalidInput;
   }

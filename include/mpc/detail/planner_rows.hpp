@@ -3,8 +3,8 @@
 // refinements' rows, and the plan's clearance (continuous or at samples).
 #pragma once
 
-#include <mpc/planner.hpp>
 #include <mpc/detail/receding_horizon.hpp>
+#include <mpc/planner.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -129,8 +129,8 @@ Scalar Planner<N, Scalar, MaxObstacles, MaxRows>::segmentClearance(int obstacle,
 // lA = R + nᵀ(Oᵢ − C A^i x̄₀); its direction H⁻¹aᵀ from the stored H⁻¹Φᵀ.
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 bool Planner<N, Scalar, MaxObstacles, MaxRows>::addRow(int obstacle, int sample,
-                                                       const Position<Scalar>& point,
-                                                       Scalar radius, const StateVector& x0) {
+                                                       const Position<Scalar>& point, Scalar radius,
+                                                       const StateVector& x0) {
   if (result_.num_rows >= max_rows) {
     row_overflow_ = true;
     return false;
@@ -222,11 +222,11 @@ int Planner<N, Scalar, MaxObstacles, MaxRows>::addRowsForIntrusions(const StateV
   for (int i = 1; i <= N; ++i) {
     for (int o = 0; o < num_obstacles_; ++o) {
       const Scalar tolerance = surfaceTolerance(o);
-      const bool enters =
-          config_.continuous_clearance
-              ? segmentClearance(o, i, x0) < -tolerance
-              : obstacles_[static_cast<std::size_t>(o)].radius -
-                        detail::safeNorm(position(i) - centreAt(o, i)) > tolerance;
+      const bool enters = config_.continuous_clearance
+                              ? segmentClearance(o, i, x0) < -tolerance
+                              : obstacles_[static_cast<std::size_t>(o)].radius -
+                                        detail::safeNorm(position(i) - centreAt(o, i)) >
+                                    tolerance;
       if (!enters) continue;
       const int first = config_.continuous_clearance ? std::max(i - 1, 1) : i;
       for (int j = std::max(first, last_row[static_cast<std::size_t>(o)] + 1); j <= i; ++j) {

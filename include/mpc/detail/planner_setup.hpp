@@ -3,8 +3,8 @@
 // input bounds (eq. 16), full weight matrices and the obstacle set.
 #pragma once
 
-#include <mpc/planner.hpp>
 #include <mpc/detail/dense.hpp>
+#include <mpc/planner.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -67,8 +67,9 @@ ConfigIssue Planner<N, Scalar, MaxObstacles, MaxRows>::validate(const Config& c)
   if (!std::isfinite(reach * reach)) return ConfigIssue::SamplingTime;
   if (!c.input_lower.allFinite() || !c.input_upper.allFinite() ||
       !(c.input_lower.array() <= c.input_upper.array()).all() ||
-      !std::isfinite(reach * reach *
-                     std::max(c.input_lower.cwiseAbs().maxCoeff(), c.input_upper.cwiseAbs().maxCoeff()))) {
+      !std::isfinite(
+          reach * reach *
+          std::max(c.input_lower.cwiseAbs().maxCoeff(), c.input_upper.cwiseAbs().maxCoeff()))) {
     return ConfigIssue::InputBounds;
   }
   if (!std::isfinite(c.aps_threshold) || !(c.aps_threshold >= Scalar(0))) {
@@ -83,9 +84,9 @@ ConfigIssue Planner<N, Scalar, MaxObstacles, MaxRows>::validate(const Config& c)
   }
   const QpSettings<Scalar>& qp = c.qp;
   if (c.active_set_budget < 0 || qp.max_iterations < 0 || qp.max_rebuilds < 0 ||
-      qp.refinement_steps < 0 || !positive(qp.primal_tolerance) ||
-      !positive(qp.dual_tolerance) || !positive(qp.inaccurate_ratio) ||
-      !positive(qp.pivot_tolerance) || !positive(qp.max_condition)) {
+      qp.refinement_steps < 0 || !positive(qp.primal_tolerance) || !positive(qp.dual_tolerance) ||
+      !positive(qp.inaccurate_ratio) || !positive(qp.pivot_tolerance) ||
+      !positive(qp.max_condition)) {
     return ConfigIssue::Budget;
   }
   return ConfigIssue::None;
@@ -100,7 +101,9 @@ Scalar Planner<N, Scalar, MaxObstacles, MaxRows>::axisHessianEntry(int axis, int
   Scalar tracking = Scalar(0);
   for (int i = std::max(j, k); i < N; ++i) tracking += phi(i - j) * phi(i - k);
   const int gap = j > k ? j - k : k - j;
-  const Scalar difference = gap == 0 ? Scalar(j + 1 < N ? 2 : 1) : gap == 1 ? Scalar(-1) : Scalar(0);
+  const Scalar difference = gap == 0   ? Scalar(j + 1 < N ? 2 : 1)
+                            : gap == 1 ? Scalar(-1)
+                                       : Scalar(0);
   const Scalar input = gap == 0 ? config_.input_weight(axis) : Scalar(0);
   return Scalar(2) * (config_.tracking_weight(axis) * tracking + input +
                       config_.input_change_weight(axis) * difference);
@@ -176,8 +179,8 @@ PlannerSetupStatus Planner<N, Scalar, MaxObstacles, MaxRows>::setWeightMatrices(
     }
     return detail::choleskyInPlace(dense);
   };
-  const ConfigIssue issue = !check(q, false)  ? ConfigIssue::TrackingWeight
-                            : !check(r, true) ? ConfigIssue::InputWeight
+  const ConfigIssue issue = !check(q, false)   ? ConfigIssue::TrackingWeight
+                            : !check(r, true)  ? ConfigIssue::InputWeight
                             : !check(s, false) ? ConfigIssue::InputChangeWeight
                                                : ConfigIssue::None;
   if (issue != ConfigIssue::None) return PlannerSetupStatus::InvalidConfig;

@@ -3,8 +3,8 @@
 // their refinements, the fallbacks, and what the next step keeps.
 #pragma once
 
-#include <mpc/planner.hpp>
 #include <mpc/detail/receding_horizon.hpp>
+#include <mpc/planner.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -31,8 +31,8 @@ bool Planner<N, Scalar, MaxObstacles, MaxRows>::advanceClock(Scalar time) {
       elapsed_fraction_ = Scalar(0);
     } else {
       const Scalar nearest = std::round(ratio);
-      const Scalar rounding = Scalar(4) * std::numeric_limits<Scalar>::epsilon() *
-                              std::max(std::abs(time), h) / h;
+      const Scalar rounding =
+          Scalar(4) * std::numeric_limits<Scalar>::epsilon() * std::max(std::abs(time), h) / h;
       const bool whole = std::abs(ratio - nearest) <= rounding;
       const Scalar stages = whole ? nearest : std::floor(ratio);
       elapsed_stages_ = static_cast<int>(stages);
@@ -207,7 +207,8 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::step(
       status = budget ? PlannerStatus::BudgetExhausted : PlannerStatus::Braking;
     }
   }
-  if (status == PlannerStatus::Success && row_overflow_) status = PlannerStatus::RowCapacityExceeded;
+  if (status == PlannerStatus::Success && row_overflow_)
+    status = PlannerStatus::RowCapacityExceeded;
   result_.status = status;
   finishStep(x0);
   return status;
@@ -314,7 +315,7 @@ void Planner<N, Scalar, MaxObstacles, MaxRows>::setWarmStart(bool same_step) {
     warm_.head(qp_vars) = last.head(qp_vars);
     for (int k = 0; k < max_rows; ++k) {
       const bool known = k < qp_.numRows();
-      warm_(qp_vars + k) = k >= m ? static_cast<signed char>(0)
+      warm_(qp_vars + k) = k >= m  ? static_cast<signed char>(0)
                            : known ? last(qp_vars + k)
                                    : static_cast<signed char>(QpSide::Lower);
     }
@@ -338,8 +339,8 @@ void Planner<N, Scalar, MaxObstacles, MaxRows>::usePreviousPlan() {
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 void Planner<N, Scalar, MaxObstacles, MaxRows>::brake(const StateVector& state) {
   result_.fallback = Fallback::Braking;
-  const InputVector u = detail::brakingInput(state, config_.braking_time, config_.input_lower,
-                                             config_.input_upper);
+  const InputVector u =
+      detail::brakingInput(state, config_.braking_time, config_.input_lower, config_.input_upper);
   for (int i = 0; i < N; ++i) inputs_.template segment<3>(3 * i) = u;
 }
 
@@ -371,9 +372,9 @@ void Planner<N, Scalar, MaxObstacles, MaxRows>::finishStep(const StateVector& x0
   last_num_rows_ = result_.num_rows;
   for (int k = 0; k < result_.num_rows; ++k) {
     last_rows_[static_cast<std::size_t>(k)] = result_.rows[static_cast<std::size_t>(k)];
-    last_row_sides_[static_cast<std::size_t>(k)] =
-        result_.fallback == Fallback::None ? qp_.activeSet()(qp_vars + k)
-                                           : static_cast<signed char>(0);
+    last_row_sides_[static_cast<std::size_t>(k)] = result_.fallback == Fallback::None
+                                                       ? qp_.activeSet()(qp_vars + k)
+                                                       : static_cast<signed char>(0);
   }
   plan_inputs_ = inputs_.head(num_inputs);
   plan_states_ = result_.predicted_states;

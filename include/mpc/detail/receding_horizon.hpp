@@ -35,8 +35,8 @@ void shiftStages(const In& in, int stages, int horizon, Out& out) {
 /// its lower side R + nᵀ(O − p − i·h·v). `row` is a 3N vector.
 template <typename Scalar, typename Phi, typename Row>
 Scalar obstacleRow(const Phi& phi, int sample, const Position<Scalar>& normal,
-                   const Position<Scalar>& centre, Scalar radius, const State<Scalar>& x0,
-                   Scalar h, Row&& row) {
+                   const Position<Scalar>& centre, Scalar radius, const State<Scalar>& x0, Scalar h,
+                   Row&& row) {
   row.setZero();
   for (int j = 0; j < sample; ++j) {
     row.template segment<input_size>(input_size * j) = phi(sample - 1 - j) * normal;
@@ -50,8 +50,8 @@ Scalar obstacleRow(const Phi& phi, int sample, const Position<Scalar>& normal,
 /// previous step's row of the same obstacle at the same absolute time
 /// (sample + stages then), else Inactive (0).
 template <typename Rows, typename Sides, typename Out>
-void carryRowSides(const Rows& rows, int num_rows, const Rows& last_rows,
-                   const Sides& last_sides, int last_num_rows, int stages, Out&& out) {
+void carryRowSides(const Rows& rows, int num_rows, const Rows& last_rows, const Sides& last_sides,
+                   int last_num_rows, int stages, Out&& out) {
   for (int k = 0; k < num_rows; ++k) {
     out(k) = 0;
     const auto& row = rows[static_cast<std::size_t>(k)];

@@ -168,14 +168,13 @@ class QpSolver {
   /// for wrong sizes). Costs Σ (block size)².
   template <typename DerivedV, typename DerivedOut>
   QpSetupStatus multiplyByHessianInverse(const Eigen::MatrixBase<DerivedV>& v,
-                                    const Eigen::MatrixBase<DerivedOut>& out);
+                                         const Eigen::MatrixBase<DerivedOut>& out);
 
   /// Largest diagonal block the workspace holds (MaxBlock, or n once grown).
   int maxBlock() const { return detail::QpLayout(state_.n, state_.max_m, state_.max_block).block; }
   VectorView solution() const { return scalars(detail::kX, numVars()); }  ///< x of the last solve
-  VectorView boundMultipliers() const {  ///< y_bounds (n)
-    return scalars(detail::kBoundMultipliers, numVars());
-  }
+  /// y_bounds (n)
+  VectorView boundMultipliers() const { return scalars(detail::kBoundMultipliers, numVars()); }
   /// y_rows: maxRows() entries, the last solve's m first, zero beyond.
   VectorView rowMultipliers() const {
     return VectorView(scalarData() + layout().rowVector(detail::kRowMultipliers), maxRows());
@@ -200,11 +199,10 @@ class QpSolver {
       detail::QpLayout(fixed_sizes ? NumVars : 0, fixed_sizes ? MaxRows : 0,
                        fixed_sizes ? block_capacity : 0)
           .size();
-  using Workspace =
-      std::conditional_t<inline_workspace,
-                         detail::InlineWorkspace<Scalar, fixed_size.scalars, fixed_size.indices,
-                                                 fixed_size.signs>,
-                         detail::HeapWorkspace<Scalar>>;
+  using Workspace = std::conditional_t<
+      inline_workspace,
+      detail::InlineWorkspace<Scalar, fixed_size.scalars, fixed_size.indices, fixed_size.signs>,
+      detail::HeapWorkspace<Scalar>>;
 
   detail::QpLayout layout() const { return detail::QpCore<Scalar>::layoutOf(state_); }
   // The workspace in use: the grown one once setHessian() needed it.

@@ -38,8 +38,8 @@ namespace mpc {
 ///  - info().tolerance_ratio is the largest of these measured values divided
 ///    by its allowance: ≤ 1 means every test holds.
 enum class QpStatus {
-  NotRun,               ///< no solve has been attempted yet
-  Optimal,              ///< the returned x passed every acceptance test (tolerance_ratio ≤ 1)
+  NotRun,   ///< no solve has been attempted yet
+  Optimal,  ///< the returned x passed every acceptance test (tolerance_ratio ≤ 1)
   /// The tests failed even after refinement, but tolerance_ratio ≤
   /// settings.inaccurate_ratio: an answer to use with care (e.g. in a fallback).
   Inaccurate,
@@ -51,12 +51,12 @@ enum class QpStatus {
   /// Σμ_i|N_i| count as zero (rounding) and any other entry on a variable
   /// unbounded in that direction proves nothing.
   Infeasible,
-  IterationLimit,       ///< settings.max_iterations active-set changes without an answer
-  RebuildLimit,         ///< settings.max_rebuilds factor rebuilds did not restore accuracy
+  IterationLimit,  ///< settings.max_iterations active-set changes without an answer
+  RebuildLimit,    ///< settings.max_rebuilds factor rebuilds did not restore accuracy
   /// Arithmetic broke down (a non-finite multiplier, or the tests fail beyond
   /// inaccurate_ratio after refinement): no usable answer.
   NumericalError,
-  InvalidInput,         ///< wrong sizes, NaN/Inf, lb > ub, lA > uA, no Hessian
+  InvalidInput,  ///< wrong sizes, NaN/Inf, lb > ub, lA > uA, no Hessian
 };
 
 /// Human-readable name of a status, for logs.
@@ -161,7 +161,7 @@ struct QpInfo {
   /// Largest measured value over its allowance in the acceptance tests
   /// (QpStatus); ≤ 1 exactly when they all hold.
   Scalar tolerance_ratio = 0;
-  bool warm_started = false;           ///< the solve began from a given active set
+  bool warm_started = false;  ///< the solve began from a given active set
 };
 
 }  // namespace mpc

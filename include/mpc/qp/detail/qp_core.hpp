@@ -81,13 +81,16 @@ class QpCore {
   void findTwins(const Entry& h);
   bool invertBlock(int b, Scalar& norm_h, Scalar& norm_hinv);
   int blockStart(int b) const { return b == 0 ? 0 : block_end_[b - 1]; }
-  long packedColumn(int j) const { return static_cast<long>(j) * n_ - static_cast<long>(j) * (j - 1) / 2; }
+  long packedColumn(int j) const {
+    return static_cast<long>(j) * n_ - static_cast<long>(j) * (j - 1) / 2;
+  }
   Scalar hessianEntry(int i, int j) const {  // block order, either triangle
     if (state_.hessian_in_blocks) {
       const int b = block_of_[order_[i]];
       if (b != block_of_[order_[j]]) return Scalar(0);
       const int start = blockStart(b);
-      return hessian_[hessian_block_[b] + (i - start) + static_cast<long>(j - start) * (block_end_[b] - start)];
+      return hessian_[hessian_block_[b] + (i - start) +
+                      static_cast<long>(j - start) * (block_end_[b] - start)];
     }
     return i >= j ? hessian_[packedColumn(j) + (i - j)] : hessian_[packedColumn(i) + (j - i)];
   }
@@ -114,9 +117,7 @@ class QpCore {
   void rowsTimes(const Scalar* v, Scalar* out) const;
 
   // ---- the active-set method
-  bool isEquality(int c) const {
-    return c < n_ ? lb_[c] == ub_[c] : la_[c - n_] == ua_[c - n_];
-  }
+  bool isEquality(int c) const { return c < n_ ? lb_[c] == ub_[c] : la_[c - n_] == ua_[c - n_]; }
   Scalar activeValue(int c, int sign) const {
     if (c < n_) return sign > 0 ? ub_[c] : lb_[c];
     return sign > 0 ? ua_[c - n_] : la_[c - n_];
@@ -188,15 +189,15 @@ class QpCore {
   int updates_since_rebuild_ = 0;
   int degenerate_steps_ = 0;
   bool smallest_index_rule_ = false;  ///< Bland's rule against cycling
-  int wrong_sign_ = -1;  ///< working-set position of the worst wrong-signed multiplier
+  int wrong_sign_ = -1;               ///< working-set position of the worst wrong-signed multiplier
   Scalar f_scale_ = Scalar(0);        ///< ‖f‖∞
 };
 
 // ---------------------------------------------------------------- views
 
 template <typename Scalar>
-QpCore<Scalar>::QpCore(QpState<Scalar>& state, const QpSettings<Scalar>& settings,
-                       Scalar* scalars, int* indices, signed char* signs)
+QpCore<Scalar>::QpCore(QpState<Scalar>& state, const QpSettings<Scalar>& settings, Scalar* scalars,
+                       int* indices, signed char* signs)
     : state_(state),
       settings_(settings),
       info_(state.info),
@@ -250,8 +251,8 @@ QpCore<Scalar>::QpCore(QpState<Scalar>& state, const QpSettings<Scalar>& setting
 
 }  // namespace mpc::detail
 
-#include <mpc/qp/detail/qp_core_setup.hpp>
-#include <mpc/qp/detail/qp_core_products.hpp>
-#include <mpc/qp/detail/qp_core_working_set.hpp>
 #include <mpc/qp/detail/qp_core_iteration.hpp>
+#include <mpc/qp/detail/qp_core_products.hpp>
+#include <mpc/qp/detail/qp_core_setup.hpp>
 #include <mpc/qp/detail/qp_core_verification.hpp>
+#include <mpc/qp/detail/qp_core_working_set.hpp>

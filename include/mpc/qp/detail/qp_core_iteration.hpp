@@ -66,10 +66,12 @@ QpStatus QpCore<Scalar>::solve(int m, RowsAccess<Scalar> rows, const Scalar* dir
   constexpr Scalar inf = std::numeric_limits<Scalar>::infinity();
   // NaN fails every comparison, so each test is written to reject it.
   for (int i = 0; i < n_; ++i) {
-    if (!(lb_[i] <= ub_[i]) || !(lb_[i] < inf) || !(ub_[i] > -inf)) return refuse(QpStatus::InvalidInput);
+    if (!(lb_[i] <= ub_[i]) || !(lb_[i] < inf) || !(ub_[i] > -inf))
+      return refuse(QpStatus::InvalidInput);
   }
   for (int k = 0; k < m_; ++k) {
-    if (!(la_[k] <= ua_[k]) || !(la_[k] < inf) || !(ua_[k] > -inf)) return refuse(QpStatus::InvalidInput);
+    if (!(la_[k] <= ua_[k]) || !(la_[k] < inf) || !(ua_[k] > -inf))
+      return refuse(QpStatus::InvalidInput);
   }
   if (!allFiniteSum(ConstVectorMap(f_, n_))) return refuse(QpStatus::InvalidInput);
   // A NaN or Inf in a row makes its norm NaN or Inf; so does a row whose norm
@@ -96,8 +98,8 @@ QpStatus QpCore<Scalar>::solve(int m, RowsAccess<Scalar> rows, const Scalar* dir
       }
     }
   }
-  iteration_limit_ = settings_.max_iterations > 0 ? settings_.max_iterations
-                                                  : std::max(100, 5 * (n_ + max_m_));
+  iteration_limit_ =
+      settings_.max_iterations > 0 ? settings_.max_iterations : std::max(100, 5 * (n_ + max_m_));
   rebuild_limit_ = settings_.max_rebuilds > 0 ? settings_.max_rebuilds : std::max(10, n_);
   return finish(iterate());
 }
@@ -313,7 +315,8 @@ QpStatus QpCore<Scalar>::iterate() {
         const int w = ws_constraint_[i];
         if (isEquality(w) || !(direction_[i] > Scalar(0))) continue;
         const Scalar r = lambda_star_[i] / direction_[i];
-        if (leaving < 0 || r < t || (smallest_index_rule_ && r == t && w < ws_constraint_[leaving])) {
+        if (leaving < 0 || r < t ||
+            (smallest_index_rule_ && r == t && w < ws_constraint_[leaving])) {
           t = r;
           leaving = i;
         }

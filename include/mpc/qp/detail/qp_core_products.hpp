@@ -137,7 +137,8 @@ Scalar QpCore<Scalar>::hessianMagnitude(int i, const Scalar* x) const {
   const int b = block_of_[i];
   const int pi = position_[i];
   Scalar sum = Scalar(0);
-  for (int p = blockStart(b); p < block_end_[b]; ++p) sum += std::abs(hessianEntry(pi, p) * x[order_[p]]);
+  for (int p = blockStart(b); p < block_end_[b]; ++p)
+    sum += std::abs(hessianEntry(pi, p) * x[order_[p]]);
   return sum;
 }
 

@@ -36,7 +36,8 @@ QpSetupStatus QpCore<Scalar>::setHessian(const Eigen::MatrixBase<DerivedH>& hess
   const Scalar allowed = std::sqrt(std::numeric_limits<Scalar>::epsilon()) * scale;
   for (int j = 0; j < n_; ++j) {
     for (int i = j + 1; i < n_; ++i) {
-      if (std::abs(given.coeff(i, j) - given.coeff(j, i)) > allowed) return QpSetupStatus::InvalidInput;
+      if (std::abs(given.coeff(i, j) - given.coeff(j, i)) > allowed)
+        return QpSetupStatus::InvalidInput;
     }
   }
   if (!(scale > Scalar(0))) return QpSetupStatus::NotPositiveDefinite;
@@ -66,7 +67,8 @@ QpSetupStatus QpCore<Scalar>::setHessian(const Eigen::MatrixBase<DerivedH>& hess
     if (state_.hessian_in_blocks) {
       for (int jj = 0; jj < size; ++jj) {
         for (int ii = 0; ii < size; ++ii) {
-          hessian_[offset + ii + static_cast<long>(jj) * size] = h(order_[start + ii], order_[start + jj]);
+          hessian_[offset + ii + static_cast<long>(jj) * size] =
+              h(order_[start + ii], order_[start + jj]);
         }
       }
     }

@@ -156,7 +156,8 @@ void QpCore<Scalar>::primalFromMultipliers() {
     } else if (directions_ != nullptr) {
       VectorMap(x_, n_) -= weight * ConstVectorMap(directions_ + (c - n_) * direction_stride_, n_);
     } else if (c - n_ < cached_ && have_direction_[c - n_]) {
-      VectorMap(x_, n_) -= weight * ConstVectorMap(directions_cache_ + static_cast<long>(c - n_) * n_, n_);
+      VectorMap(x_, n_) -=
+          weight * ConstVectorMap(directions_cache_ + static_cast<long>(c - n_) * n_, n_);
     } else {
       if (!rows_need_product) std::fill(scratch_a_, scratch_a_ + n_, Scalar(0));
       rows_need_product = true;

@@ -61,9 +61,10 @@ QpStatus QpSolver<Scalar, NumVars, MaxRows, MaxBlock>::solveImpl(
   state_.info = QpInfo<Scalar>{};
   state_.info.warm_started = state_.warm_pending;
   const Eigen::Index m = A.rows();
-  const bool shapes_ok = m <= maxRows() && (m == 0 || A.cols() == numVars()) && lA.size() == m &&
-                         uA.size() == m;
-  if (!state_.hessian_ready || !shapes_ok || !directions_ok || !solver.loadVectors(f, lb, ub, lA, uA)) {
+  const bool shapes_ok =
+      m <= maxRows() && (m == 0 || A.cols() == numVars()) && lA.size() == m && uA.size() == m;
+  if (!state_.hessian_ready || !shapes_ok || !directions_ok ||
+      !solver.loadVectors(f, lb, ub, lA, uA)) {
     return solver.refuse(QpStatus::InvalidInput);
   }
   return solver.solve(static_cast<int>(m), rowsOf(A), directions, direction_stride);
@@ -71,9 +72,9 @@ QpStatus QpSolver<Scalar, NumVars, MaxRows, MaxBlock>::solveImpl(
 
 template <typename Scalar, int NumVars, int MaxRows, int MaxBlock>
 template <typename DerivedF, typename DerivedL, typename DerivedU>
-QpStatus QpSolver<Scalar, NumVars, MaxRows, MaxBlock>::solve(const Eigen::MatrixBase<DerivedF>& f,
-                                                    const Eigen::MatrixBase<DerivedL>& lb,
-                                                    const Eigen::MatrixBase<DerivedU>& ub) {
+QpStatus QpSolver<Scalar, NumVars, MaxRows, MaxBlock>::solve(
+    const Eigen::MatrixBase<DerivedF>& f, const Eigen::MatrixBase<DerivedL>& lb,
+    const Eigen::MatrixBase<DerivedU>& ub) {
   const Eigen::Matrix<Scalar, 0, 1> none;
   const Eigen::Matrix<Scalar, 0, 0> no_rows;
   return solveImpl(f, lb, ub, no_rows, none, none, nullptr, 0, true);
@@ -82,12 +83,10 @@ QpStatus QpSolver<Scalar, NumVars, MaxRows, MaxBlock>::solve(const Eigen::Matrix
 template <typename Scalar, int NumVars, int MaxRows, int MaxBlock>
 template <typename DerivedF, typename DerivedL, typename DerivedU, typename DerivedA,
           typename DerivedLA, typename DerivedUA>
-QpStatus QpSolver<Scalar, NumVars, MaxRows, MaxBlock>::solve(const Eigen::MatrixBase<DerivedF>& f,
-                                                    const Eigen::MatrixBase<DerivedL>& lb,
-                                                    const Eigen::MatrixBase<DerivedU>& ub,
-                                                    const Eigen::MatrixBase<DerivedA>& A,
-                                                    const Eigen::MatrixBase<DerivedLA>& lA,
-                                                    const Eigen::MatrixBase<DerivedUA>& uA) {
+QpStatus QpSolver<Scalar, NumVars, MaxRows, MaxBlock>::solve(
+    const Eigen::MatrixBase<DerivedF>& f, const Eigen::MatrixBase<DerivedL>& lb,
+    const Eigen::MatrixBase<DerivedU>& ub, const Eigen::MatrixBase<DerivedA>& A,
+    const Eigen::MatrixBase<DerivedLA>& lA, const Eigen::MatrixBase<DerivedUA>& uA) {
   return solveImpl(f, lb, ub, A, lA, uA, nullptr, 0, true);
 }
 
@@ -109,7 +108,8 @@ QpStatus QpSolver<Scalar, NumVars, MaxRows, MaxBlock>::solveWithDirections(
 
 template <typename Scalar, int NumVars, int MaxRows, int MaxBlock>
 template <typename DerivedS>
-QpSetupStatus QpSolver<Scalar, NumVars, MaxRows, MaxBlock>::setWarmStart(const Eigen::MatrixBase<DerivedS>& active) {
+QpSetupStatus QpSolver<Scalar, NumVars, MaxRows, MaxBlock>::setWarmStart(
+    const Eigen::MatrixBase<DerivedS>& active) {
   if (active.size() != numVars() + maxRows()) return QpSetupStatus::InvalidInput;
   signed char* warm = signData() + layout().warmSigns();
   for (Eigen::Index c = 0; c < active.size(); ++c) warm[c] = static_cast<signed char>(active(c));

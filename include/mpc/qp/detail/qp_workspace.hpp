@@ -40,6 +40,7 @@ struct QpWorkspaceSize {
 
 constexpr long packedSymmetricSize(long n) { return n * (n + 1) / 2; }
 
+// clang-format off
 /// The n-vectors of the scalar workspace, in order.
 enum QpVector : long {
   kPivots, kFactorWork, kF, kLowerBounds, kUpperBounds, kUnconstrained, kX, kBoundMultipliers,
@@ -54,6 +55,7 @@ enum QpRowVector : long {
 enum QpIndexVector : long {
   kOrder, kBlockEnd, kPosition, kBlockOf, kNextTwin, kWorkingConstraint, kBlockGroup,
   kHessianBlock, kInverseBlock, kIndexVectorCount
+  // clang-format on
 };
 
 /// Rows whose H⁻¹a a solve keeps once formed (the first ones of the
@@ -80,9 +82,7 @@ struct QpLayout {
         scalars(directions + cached * num_vars) {}
   /// Scalars for H: its dense distinct blocks always fit for b < n; for
   /// b = n, the packed triangle does.
-  constexpr long hessianCapacity() const {
-    return block < n ? n * block : packedSymmetricSize(n);
-  }
+  constexpr long hessianCapacity() const { return block < n ? n * block : packedSymmetricSize(n); }
   constexpr long vector(QpVector k) const { return vectors + k * n; }
   constexpr long rowVector(QpRowVector k) const { return row_vectors + k * m; }
   constexpr long indexVector(QpIndexVector k) const { return k * n; }
@@ -105,11 +105,11 @@ template <typename Scalar>
 struct QpState {
   int n = 0;
   int max_m = 0;
-  int m = 0;           ///< rows of the last solve
-  int max_block = 0;   ///< b of the layout (QpLayout::block)
+  int m = 0;              ///< rows of the last solve
+  int max_block = 0;      ///< b of the layout (QpLayout::block)
   int largest_block = 0;  ///< of the last H given, which may exceed max_block
-  int num_blocks = 1;  ///< diagonal blocks of H (variables grouped by block)
-  int ldl_size = 0;    ///< q, the working set's size
+  int num_blocks = 1;     ///< diagonal blocks of H (variables grouped by block)
+  int ldl_size = 0;       ///< q, the working set's size
   Scalar ldl_pending = Scalar(0);
   bool hessian_ready = false;
   bool hessian_in_blocks = false;  ///< H stored as dense distinct blocks, not packed
