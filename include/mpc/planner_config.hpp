@@ -23,7 +23,7 @@ constexpr const char* toString(InfeasibleRows rule) {
 
 /// Planner configuration. The numbers default to the paper's values (§4);
 /// the row and smoothing rules default to the library's safer versions of
-/// the paper's, and paper() switches every one of them back (README: the
+/// the paper's, and paper() switches every one of them back (docs/paper.md: the
 /// paper preset and the default).
 template <typename Scalar>
 struct PlannerConfig {
