@@ -22,7 +22,7 @@ struct RecordedQp {
   std::vector<ObstacleRowInfo> row_origins;  ///< which sphere and sample made each row
 };
 
-/// The QPs of the paper's obstacle run (DESIGN.md §5) with horizon N, and its H.
+/// The QPs of the paper's obstacle run (docs/design.md §5) with horizon N, and its H.
 struct RecordedRun {
   Eigen::MatrixXd hessian;
   Eigen::VectorXd lower, upper;

@@ -1,4 +1,4 @@
-// The paper's experiments (DESIGN.md §5) from the command line: runs the
+// The paper's experiments (docs/design.md §5) from the command line: runs the
 // scenarios of src/scenario.hpp through their closed-loop runner, prints the
 // metrics, and writes for every run a CSV of each step, a JSON of the metrics
 // and, when gnuplot is installed, PNG figures drawn by examples/plot.gp.
@@ -353,7 +353,7 @@ int main(int argc, char** argv) {
   Options o;
   o.plot_script = defaultPlotScript();
 
-  CLI::App app{"The paper's experiments (DESIGN.md §5): lemniscate tracking with an obstacle, "
+  CLI::App app{"The paper's experiments (docs/design.md §5): lemniscate tracking with an obstacle, "
                "disturbances and path smoothing, run in closed loop."};
   app.option_defaults()->always_capture_default();
   std::string footer = "Scenarios:\n";

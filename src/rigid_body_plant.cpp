@@ -26,7 +26,7 @@ const char* toString(PlantStatus status) {
     case PlantStatus::InvalidInput: return "invalid input (NaN/Inf), previous command held";
     case PlantStatus::InvalidSettings: return "invalid plant settings";
   }
-  return "unknown status";
+  return "unknown";
 }
 
 PlantStatus validate(const RigidBodyPlantSettings& s) {

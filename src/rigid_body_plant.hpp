@@ -32,15 +32,18 @@ struct RigidBodyPlantSettings {
   double integration_step = 0.005;
 };
 
-/// Outcome of a plant call; positive = success, negative = failure.
-enum class PlantStatus : int {
-  Success = 1,          ///< advanced (or reset) as asked
-  InvalidInput = -1,    ///< NaN/Inf command or disturbance: see RigidBodyPlant::step()
-  InvalidSettings = -2  ///< settings failed validate(); the plant does not move
+/// Outcome of a plant call.
+enum class PlantStatus {
+  Success,          ///< advanced (or reset) as asked
+  InvalidInput,     ///< NaN/Inf command or disturbance: see RigidBodyPlant::step()
+  InvalidSettings,  ///< settings failed validate(); the plant does not move
 };
 
 /// Short English description of a status (static storage, never null).
 const char* toString(PlantStatus status);
+
+/// The call did what it was asked.
+inline bool succeeded(PlantStatus status) { return status == PlantStatus::Success; }
 
 /// Success, or InvalidSettings unless: all values finite, mass > 0, gravity > 0, time constants
 /// >= 0, drag >= 0, control_period > 0, integration_step > 0 and at most 1e6 steps per period.

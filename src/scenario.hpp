@@ -1,4 +1,4 @@
-// The paper's experiments (DESIGN.md §5) as data, and a closed-loop runner
+// The paper's experiments (docs/design.md §5) as data, and a closed-loop runner
 // shared by the tests, the lemniscate example and the benchmarks, so that all
 // of them run the same experiment.
 #pragma once
@@ -114,7 +114,7 @@ struct StepRecord {
   double error = 0.0;  ///< ‖p − reference‖ at the next call's time
 };
 
-/// The metrics of DESIGN.md §5 (the keys of the example's JSON).
+/// The metrics of docs/design.md §5 (the keys of the example's JSON).
 struct RunMetrics {
   double rmse = 0.0;                          ///< over all steps, m
   double rmse_after_takeoff = 0.0;            ///< calls from time 10h on, m

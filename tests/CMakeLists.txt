@@ -26,6 +26,14 @@ if(NOT MPC_BUILD_ALLOC_TESTS)
   set(MPC_ALLOC_TEST_SOURCES "")
 endif()
 
+# The planner fuzz replay instantiates six planners (the costliest file under
+# the sanitizers); the sanitizer preset leaves it to the fuzz stage, which
+# replays the same corpus and finds under ASan + UBSan.
+option(MPC_BUILD_FUZZ_REPLAY "Build tests/test_planner_fuzz_replay.cpp into mpc_tests" ON)
+if(NOT MPC_BUILD_FUZZ_REPLAY)
+  list(FILTER MPC_TEST_SOURCES EXCLUDE REGEX "test_planner_fuzz_replay\\.cpp$")
+endif()
+
 # Catch2's main does not include Eigen, so one object serves both binaries.
 if(MPC_TEST_SOURCES OR MPC_ALLOC_TEST_SOURCES)
   add_library(mpc_catch_main OBJECT main.cpp)

@@ -179,7 +179,7 @@ mpc::Obstacle<double> sphere(const Position& centre, double radius,
   return o;
 }
 
-// The rows the planner should collect at the second step (DESIGN.md §2): for
+// The rows the planner should collect at the second step (docs/design.md §2): for
 // current sample i the linearisation point is the previous plan's sample
 // i + 1 (same absolute time), or for i = N the previous last sample moved one
 // step at its velocity; a row when within radius + margin of the centre at

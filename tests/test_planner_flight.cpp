@@ -4,8 +4,6 @@
 // distances, the row capacity keeping the earliest samples, any Eigen shape
 // of reference, and the attitude map at extreme but valid settings.
 
-#include "fuzz/corpus_files.hpp"
-#include "fuzz/planner_fuzz_case.hpp"
 #include "planner_test_utils.hpp"
 #include "scenario.hpp"
 
@@ -281,19 +279,4 @@ TEST_CASE("planner flight: every step QP of the paper's scenarios passes an inde
       CHECK(with_rows >= 20);
     }
   }
-}
-
-TEST_CASE("planner flight: the fuzz corpus and every fuzzing find replay cleanly",
-          "[planner][flight][fuzz]") {
-  int cases = 0;
-  for (const char* folder : {"/fuzz/planner_corpus", "/fuzz/planner_regressions"}) {
-    for (const auto& [path, bytes] :
-         fuzzing::readFolder(std::string(MPC_TEST_DATA_DIR) + "/.." + folder)) {
-      CAPTURE(path);
-      CHECK(plannerfuzz::runPlannerCase(reinterpret_cast<const std::uint8_t*>(bytes.data()),
-                                        bytes.size()) == "");
-      ++cases;
-    }
-  }
-  CHECK(cases >= 19);
 }

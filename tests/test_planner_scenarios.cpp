@@ -1,4 +1,4 @@
-// The paper's experiments (DESIGN.md §5) in closed loop through the shared
+// The paper's experiments (docs/design.md §5) in closed loop through the shared
 // harness (mpc::sim::runScenario, the same runs the example makes): tracking,
 // obstacle, aps-vs-cps, full and noise on the linear plant; tracking and
 // obstacle on the rigid-body plant; and Planner<20, float> against double.
@@ -88,7 +88,7 @@ std::string describe(const RunResult& run) {
     out << ", min distance at samples " << m.min_obstacle_distance[o] << " m, between samples "
         << m.min_obstacle_distance_between_samples[o] << " m";
   }
-  // DESIGN.md §6 (APS only delays): steps whose true position is inside the
+  // docs/design.md §6 (APS only delays): steps whose true position is inside the
   // sphere while the planner plans from its own prediction (outside it).
   int inside_on_prediction = 0;
   for (const auto& s : run.steps) {
@@ -197,7 +197,7 @@ TEST_CASE("scenario aps-vs-cps: APS resets exactly where e ≥ ē; CPS never", "
   }
   CHECK(cps.metrics.aps_resets == 0);
   CHECK(aps.metrics.aps_resets > 0);
-  // DESIGN.md §6: on the paper's disturbance pattern APS does not lower
+  // docs/design.md §6: on the paper's disturbance pattern APS does not lower
   // Σ‖Δu‖² against CPS (it delays the reaction). The scenario has no noise,
   // so seeds change nothing; the relation was checked instead across
   // horizons, kick sizes and without the obstacle (next test case).

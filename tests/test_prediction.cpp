@@ -21,7 +21,7 @@ TEST_CASE("model: A, B are the zero-order-hold double integrator", "[model]") {
   CAPTURE(h);
   const auto a = mpc::stateMatrix<double>(h);
   const auto b = mpc::inputMatrix<double>(h);
-  // Expected A = [I hI; 0 I], B = [½h² I; h I] (DESIGN.md §2) because
+  // Expected A = [I hI; 0 I], B = [½h² I; h I] (docs/design.md §2) because
   // p' = v, v' = u with u held over the period.
   MatrixX a_expected = MatrixX::Identity(6, 6);
   a_expected.topRightCorner(3, 3) = h * MatrixX::Identity(3, 3);

@@ -13,7 +13,7 @@
 
 /// \file
 ///
-/// Frames and signs (used by every function in this header unless said otherwise)
+/// Frames and signs (used by the map, the NED/FRD conversion and the calibration fits)
 /// ------------------------------------------------------------------------------
 /// * World frame W: right-handed, z up, gravity g along -z. x is "forward" at yaw 0. By default
 ///   (WorldFrame::EastNorthUp) x = east, y = north, z = up (ROS REP-103 / MAVROS ENU); the
@@ -39,8 +39,9 @@
 ///
 /// Conventions of the public API: every call that computes something returns an
 /// AttitudeMapStatus (succeeded() tells usable from failed), and never writes a NaN or Inf.
-/// The per-call functions (exact, affine, acceleration, toNedFrd) use fixed-size storage only and
-/// do not allocate; the calibration functions (fitAffine, fitPiecewiseThrust) allocate.
+/// The per-call functions (exact, affine, acceleration, and toNedFrd of ned_frd_setpoint.hpp)
+/// use fixed-size storage only and do not allocate; the calibration functions of
+/// attitude_calibration.hpp (fitAffine, fitPiecewiseThrust) allocate.
 
 namespace mpc {
 

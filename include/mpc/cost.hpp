@@ -15,7 +15,7 @@ namespace mpc {
 ///       = 2ΦᵀQ(C'A'x̄₀ − Y_d) − 2DᵀS d₀,   d₀ = (u_prev, 0, …, 0)
 ///
 /// with D the block first difference (ΔÛ = DÛ − d₀: Δû₀ = û₀ − u_prev,
-/// Δûᵢ = ûᵢ − ûᵢ₋₁). DESIGN.md §2 derives it.
+/// Δûᵢ = ûᵢ − ûᵢ₋₁). docs/design.md §2 derives it.
 template <typename Scalar, int N>
 struct QuadraticCost {
   static constexpr int num_inputs = input_size * N;

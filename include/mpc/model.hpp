@@ -32,7 +32,7 @@ StateMatrix<Scalar> stateMatrix(Scalar h) {
   return a;
 }
 
-/// B = [½h² I; h I] (eq. 2 as corrected in DESIGN.md: the exact double
+/// B = [½h² I; h I] (eq. 2 as corrected in docs/design.md: the exact double
 /// integrator under a zero-order hold).
 template <typename Scalar>
 InputMatrix<Scalar> inputMatrix(Scalar h) {

@@ -25,7 +25,7 @@ struct Obstacle {
   std::optional<Scalar> time;
 };
 
-/// Which predicted samples get a row (DESIGN.md §2, §6).
+/// Which predicted samples get a row (docs/design.md §2, §6).
 enum class ObstacleRowPolicy {
   /// The paper's: only the first sample of the previous plan within the
   /// activation distance. Neighbouring samples can cut into the sphere.

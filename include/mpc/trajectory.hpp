@@ -1,5 +1,5 @@
 // Reference trajectories: the lemniscate of Bernoulli of the paper's
-// experiments (DESIGN.md §5), and filling an MPC horizon from any of them.
+// experiments (docs/design.md §5), and filling an MPC horizon from any of them.
 #pragma once
 
 #include <mpc/model.hpp>

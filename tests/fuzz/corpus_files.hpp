@@ -1,5 +1,5 @@
 // The files of a fuzz corpus or regression folder, for the Catch tests that
-// replay them (tests/test_qp_trust.cpp, tests/test_planner_flight.cpp).
+// replay them (tests/test_qp_trust.cpp, tests/test_planner_fuzz_replay.cpp).
 #pragma once
 
 #include <dirent.h>

@@ -292,7 +292,7 @@ inline bool knownStatus(mpc::PlannerStatus s) {
 }
 // clang-format on
 
-/// The fallbacks a status allows (planner.hpp's documentation).
+/// The fallbacks a status allows (planner_status.hpp's documentation).
 // clang-format off
 inline bool fallbackMatches(mpc::PlannerStatus s, mpc::Fallback f) {
   using S = mpc::PlannerStatus;

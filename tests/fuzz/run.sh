@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
 # Builds a libFuzzer target (clang, ASan + UBSan) and runs it for SECONDS
-# (default 60) from its committed seed corpus:
+# (default 60) from its committed seed corpus and its earlier finds, which it
+# replays first (under the sanitizers: the sanitize preset leaves the planner's
+# replay to this stage):
 #
 #   qp       tests/fuzz/fuzz_qp.cpp, corpus tests/fuzz/corpus/,
 #            finds go to tests/fuzz/regressions/ ("QP trust: the fuzz corpus ...")
 #   planner  tests/fuzz/fuzz_planner.cpp, corpus tests/fuzz/planner_corpus/,
-#            finds go to tests/fuzz/planner_regressions/ ("planner flight: the fuzz corpus ...")
+#            finds go to tests/fuzz/planner_regressions/ ("planner fuzz replay: ...")
 #
 #   bash tests/fuzz/run.sh [SECONDS] [qp|planner]     # a long run: 1800
 #   MPC_FUZZ_SEED=1 bash tests/fuzz/run.sh 60 qp      # CI: a fixed seed, so a run
@@ -23,8 +25,8 @@ cd "$(dirname "${BASH_SOURCE[0]}")/../.."
 seconds=${1:-60}
 target=${2:-qp}
 case "$target" in
-  qp) corpus=tests/fuzz/corpus ;;
-  planner) corpus=tests/fuzz/planner_corpus ;;
+  qp) corpus=tests/fuzz/corpus finds=tests/fuzz/regressions ;;
+  planner) corpus=tests/fuzz/planner_corpus finds=tests/fuzz/planner_regressions ;;
   *) echo "fuzz: unknown target '$target' (qp or planner)" >&2; exit 2 ;;
 esac
 seed_option=()
@@ -54,7 +56,7 @@ echo "fuzz: running fuzz_$target for $seconds s"
 set +e
 "$binary" "${seed_option[@]}" -max_total_time="$seconds" -timeout=10 \
   -rss_limit_mb="${MPC_FUZZ_RSS_MB:-8192}" -print_final_stats=1 \
-  -artifact_prefix="$out/artifacts/" "$out/corpus" "$corpus" >"$out/log.txt" 2>&1
+  -artifact_prefix="$out/artifacts/" "$out/corpus" "$corpus" "$finds" >"$out/log.txt" 2>&1
 status=$?
 set -e
 grep -v -e ' NEW ' -e ' REDUCE ' -e ' pulse ' "$out/log.txt" | tail -40

@@ -44,7 +44,7 @@ int run(const char* path) {
   const mpc::Position<float> centre = Scenario::obstacle().centre;
   double min_distance = INFINITY;
   double sse_after_takeoff = 0.0;
-  int after_takeoff = 0, clean = 0, with_rows = 0;
+  int after_takeoff = 0, succeeded = 0, with_rows = 0;
   for (int k = 0; k < Scenario::steps; ++k) {
     scenario.reference(k, reference);
     min_distance = std::fmin(min_distance, (scenario.state().template head<3>() - centre).norm());
@@ -52,7 +52,7 @@ int run(const char* path) {
     const auto& r = planner->result();
     status[k] = static_cast<int>(r.status);
     for (int i = 0; i < 3; ++i) command[k][i] = r.command(i);
-    clean += mpc::succeeded(r.status) ? 1 : 0;
+    succeeded += mpc::succeeded(r.status) ? 1 : 0;
     with_rows += r.num_rows > 0 ? 1 : 0;
     scenario.advance(k, r.command);
     if (k >= 10) {
@@ -87,10 +87,11 @@ int run(const char* path) {
     std::fprintf(stderr, "obstacle_trace: cannot write %s\n", path);
     return 1;
   }
-  std::printf("host: N=%d scalar=float steps=%d clean_steps=%d steps_with_rows=%d "
+  std::printf("host: N=%d scalar=float steps=%d succeeded_steps=%d steps_with_rows=%d "
               "rmse_after_takeoff=%.4f min_distance_samples=%.6f lemniscate_vs_mpc=%.1e\n",
-              N, Scenario::steps, clean, with_rows, std::sqrt(sse_after_takeoff / after_takeoff),
-              min_distance, static_cast<double>(lemniscate_difference));
+              N, Scenario::steps, succeeded, with_rows,
+              std::sqrt(sse_after_takeoff / after_takeoff), min_distance,
+              static_cast<double>(lemniscate_difference));
   return 0;
 }
 

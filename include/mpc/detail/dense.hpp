@@ -12,11 +12,8 @@ namespace mpc::detail {
 
 /// True when every entry is finite: x − x is 0 for finite x and NaN for ±Inf
 /// and NaN, so the sum is exactly 0 only then (and cannot overflow). Written
-/// as a sum because Eigen 3.4 vectorises sums; allFinite() tests entry by
-/// entry and a NaN-propagating max-reduction is one dependent chain: 2 µs
-/// instead of 0.26 µs for a 240×14 matrix on the development machine (a
-/// row-wise partial sum runs in 0.14 µs but costs seconds of compile time in
-/// every translation unit). This runs every solve.
+/// as a sum because Eigen vectorises sums, where allFinite() tests entry by
+/// entry (docs/development.md: speed notes). Runs every planner step.
 template <typename Derived>
 bool allFinite(const Eigen::MatrixBase<Derived>& m) {
   using Scalar = typename Derived::Scalar;

@@ -5,6 +5,7 @@
 
 #include <mpc/detail/receding_horizon.hpp>
 #include <mpc/planner.hpp>
+#include <mpc/qp/detail/precision.hpp>
 
 #include <algorithm>
 #include <cmath>

@@ -3,6 +3,7 @@
 // their refinements, the fallbacks, and what the next step keeps.
 #pragma once
 
+#include <mpc/detail/dense.hpp>
 #include <mpc/detail/receding_horizon.hpp>
 #include <mpc/planner.hpp>
 

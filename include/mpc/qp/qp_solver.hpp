@@ -1,7 +1,7 @@
 // The bundled dense QP solver: a dual active-set method on the Gram matrix of
 // the active constraints in the H⁻¹ metric, with H factored once and reused,
 // and every answer verified before it is called Optimal.
-// DESIGN.md §3; the MPC uses it for the step QP of paper eq. 19.
+// docs/design.md §3; the MPC uses it for the step QP of paper eq. 19.
 #pragma once
 
 #include <mpc/qp/detail/qp_core.hpp>

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <mpc/qp/detail/ieee_guard.hpp>
+#include <mpc/qp/detail/precision.hpp>
 
 #include <limits>
 
@@ -103,15 +104,6 @@ enum class QpSide : signed char {
   Lower = -1,    ///< held at its lower value (lb or lA)
   Upper = 1,     ///< held at its upper value (ub or uA); equalities report Upper
 };
-
-namespace detail {
-/// Picks a tolerance by the scalar's precision: `double`-like or `float`-like.
-template <typename Scalar>
-constexpr Scalar byPrecision(double for_double, double for_float) {
-  return std::numeric_limits<Scalar>::epsilon() < Scalar(1e-10) ? Scalar(for_double)
-                                                                : Scalar(for_float);
-}
-}  // namespace detail
 
 /// Solver settings. Defaults depend on the scalar's precision so that the same
 /// struct serves `double` and `float`. The tolerances are relative; the exact
