@@ -13,6 +13,7 @@ MPC_DEB_PACKAGES=(
   cmake g++ make
   libeigen3-dev catch2 libbenchmark-dev libcli11-dev nlohmann-json3-dev
   gnuplot-nox
+  python3-dev pybind11-dev python3-numpy python3-pytest python3-matplotlib
 )
 
 MPC_DEB_PACKAGES_MCU=(

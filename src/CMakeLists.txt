@@ -42,6 +42,10 @@ endfunction()
 
 mpc_add_sim_library(mpc_sim)
 add_library(mpc::sim ALIAS mpc_sim)
+# The Python module links it into a shared object.
+if(MPC_SIM_SOURCES)
+  set_target_properties(mpc_sim PROPERTIES POSITION_INDEPENDENT_CODE ON)
+endif()
 
 # Only built when something links it (mpc_alloc_tests).
 mpc_add_sim_library(mpc_sim_no_malloc NO_MALLOC)

@@ -129,3 +129,13 @@ if(MPC_INSTALL)
   mpc_add_consumer_chain(find_package mpc_installed "-DCMAKE_PREFIX_PATH=${_install_prefix}")
 endif()
 mpc_add_consumer_chain(add_subdirectory "" "-DMPC_CONSUMER_USE_SUBDIRECTORY=${PROJECT_SOURCE_DIR}")
+
+# ---- The Python module's tests (tests/python/, pytest) ----
+if(MPC_BUILD_PYTHON)
+  add_test(NAME python.pytest
+           COMMAND "${Python_EXECUTABLE}" -m pytest -q -p no:cacheprovider
+                   "${CMAKE_CURRENT_SOURCE_DIR}/python")
+  set_tests_properties(python.pytest PROPERTIES
+                       LABELS python
+                       ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;MPC_SOURCE_DIR=${PROJECT_SOURCE_DIR};MPLBACKEND=Agg")
+endif()
