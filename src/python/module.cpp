@@ -22,16 +22,21 @@
 namespace mpc::python {
 namespace {
 
-using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-
-// Every status prints as the library's toString() and has succeeded().
+// Every enum prints as the library's toString() (also mpc.to_string).
 template <typename Enum>
-py::enum_<Enum> bindStatus(py::module_& m, const char* name) {
+py::enum_<Enum> bindNamed(py::module_& m, const char* name) {
   py::enum_<Enum> e(m, name);
   e.attr("__str__") =
       py::cpp_function([](Enum s) { return std::string(toString(s)); }, py::is_method(e));
-  m.def("succeeded", [](Enum s) { return succeeded(s); });
   m.def("to_string", [](Enum s) { return std::string(toString(s)); });
+  return e;
+}
+
+// A status also has succeeded().
+template <typename Enum>
+py::enum_<Enum> bindStatus(py::module_& m, const char* name) {
+  py::enum_<Enum> e = bindNamed<Enum>(m, name);
+  m.def("succeeded", [](Enum s) { return succeeded(s); });
   return e;
 }
 
@@ -79,14 +84,13 @@ void bindStatuses(py::module_& m) {
       .value("TooFewSamples", AttitudeMapStatus::TooFewSamples)
       .value("DegenerateSamples", AttitudeMapStatus::DegenerateSamples)
       .value("NotMonotone", AttitudeMapStatus::NotMonotone);
-  py::enum_<Fallback>(m, "Fallback")
+  bindNamed<Fallback>(m, "Fallback")
       .value("None_", Fallback::None)
       .value("SoftRows", Fallback::SoftRows)
       .value("DroppedRows", Fallback::DroppedRows)
       .value("PreviousPlan", Fallback::PreviousPlan)
       .value("Braking", Fallback::Braking);
-  m.def("to_string", [](Fallback f) { return std::string(toString(f)); });
-  py::enum_<ConfigIssue>(m, "ConfigIssue")
+  bindNamed<ConfigIssue>(m, "ConfigIssue")
       .value("None_", ConfigIssue::None)
       .value("SamplingTime", ConfigIssue::SamplingTime)
       .value("TrackingWeight", ConfigIssue::TrackingWeight)
@@ -98,14 +102,13 @@ void bindStatuses(py::module_& m) {
       .value("Fallbacks", ConfigIssue::Fallbacks)
       .value("Budget", ConfigIssue::Budget)
       .value("Hessian", ConfigIssue::Hessian);
-  m.def("to_string", [](ConfigIssue i) { return std::string(toString(i)); });
-  py::enum_<InfeasibleRows>(m, "InfeasibleRows")
+  bindNamed<InfeasibleRows>(m, "InfeasibleRows")
       .value("Soften", InfeasibleRows::Soften)
       .value("Drop", InfeasibleRows::Drop);
-  py::enum_<ObstacleRowPolicy>(m, "ObstacleRowPolicy")
+  bindNamed<ObstacleRowPolicy>(m, "ObstacleRowPolicy")
       .value("FirstCollision", ObstacleRowPolicy::FirstCollision)
       .value("EveryCollision", ObstacleRowPolicy::EveryCollision);
-  py::enum_<SmoothingMode>(m, "SmoothingMode")
+  bindNamed<SmoothingMode>(m, "SmoothingMode")
       .value("Asynchronous", SmoothingMode::Asynchronous)
       .value("Continuous", SmoothingMode::Continuous);
   py::enum_<WorldFrame>(m, "WorldFrame")
@@ -192,8 +195,18 @@ void bindQpSolver(py::module_& m, const std::string& name) {
           "Minimises ½xᵀHx + fᵀx s.t. lb ≤ x ≤ ub, lA ≤ Ax ≤ uA; returns a QpStatus.")
       .def(
           "set_warm_start",
-          [](Solver& s, Eigen::Ref<const Eigen::Matrix<signed char, Eigen::Dynamic, 1>> active) {
-            return s.setWarmStart(active);
+          [](Solver& s, const py::array& active) {
+            // Sides are −1, 0, 1 (QpSide): refuse anything else, never wrap it.
+            const char kind = active.dtype().kind();
+            if (active.ndim() != 1 || (kind != 'i' && kind != 'u' && kind != 'b')) {
+              throw py::type_error("active must be a 1-D integer array of sides -1, 0, 1");
+            }
+            const auto sides = active.cast<Eigen::Matrix<long long, Eigen::Dynamic, 1>>();
+            if ((sides.array() < -1).any() || (sides.array() > 1).any()) {
+              throw py::value_error("active sides must be -1, 0 or 1");
+            }
+            const Eigen::Matrix<signed char, Eigen::Dynamic, 1> narrow = sides.cast<signed char>();
+            return s.setWarmStart(narrow);
           },
           py::arg("active"))
       .def_property_readonly("solution", [](const Solver& s) { return Vector(s.solution()); })
@@ -319,7 +332,7 @@ void bindTrajectoryAndModel(py::module_& m) {
       "sample_horizon",
       [](const L& l, double t, double h, int n) {
         if (n < 1) throw py::value_error("n must be >= 1");
-        Eigen::Matrix<double, 3, Eigen::Dynamic> out(3, n);
+        Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::RowMajor> out(3, n);  // C order
         sampleHorizon(l, t, h, out);
         return out;
       },
@@ -378,6 +391,9 @@ void bindScenarios(py::module_& m) {
       [](const std::string& name, int horizon, const std::string& preset) {
         const auto s = sim::makeScenario(name);
         if (!s) throw py::value_error("unknown scenario '" + name + "'");
+        if (preset != "default" && preset != "paper") {
+          throw py::value_error("preset must be 'default' or 'paper', not '" + preset + "'");
+        }
         sim::RunOptions options;
         options.horizon = horizon;
         options.preset = preset == "paper" ? sim::Preset::Paper : sim::Preset::Default;

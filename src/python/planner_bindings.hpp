@@ -112,9 +112,14 @@ PlannerConfig<Scalar> makeConfig(const std::string& preset, const py::kwargs& ov
   }
   for (const auto& [key, value] : overrides) {
     const std::string name = py::cast<std::string>(key);
-    if (!setConfigField(c, name, value)) {
-      throw py::type_error("unknown PlannerConfig field '" + name + "'");
+    bool known = false;
+    try {
+      known = setConfigField(c, name, value);
+    } catch (const py::cast_error&) {
+      throw py::type_error("PlannerConfig field '" + name + "': wrong type or shape (" +
+                           std::string(py::str(py::type::handle_of(value))) + ")");
     }
+    if (!known) throw py::type_error("unknown PlannerConfig field '" + name + "'");
   }
   return c;
 }
@@ -201,7 +206,12 @@ void bindPlanner(py::module_& m, const std::string& name) {
       .def_property_readonly("qp", [](const View& v) { return v.result->qp; })
       .def_property_readonly("min_clearance",
                              [](const View& v) { return v.result->min_clearance; });
-  using RowMajor = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  // Any strides: C- or Fortran-ordered arrays and slices are read in place.
+  using AnyStrides = Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic>;
+  using Reference =
+      Eigen::Ref<const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>, 0, AnyStrides>;
+  using StateRef =
+      Eigen::Ref<const Eigen::Matrix<Scalar, Eigen::Dynamic, 1>, 0, Eigen::InnerStride<>>;
   py::class_<P>(m, name.c_str(), "mpc::Planner<N, Scalar> (use mpc.Planner(horizon, scalar))")
       .def(py::init([](const std::string& preset, const py::kwargs& config) {
              return std::make_unique<P>(makeConfig<Scalar>(preset, config));
@@ -230,15 +240,13 @@ void bindPlanner(py::module_& m, const std::string& name) {
           "Forgets the previous plan, applied input and APS prediction; the clock runs on.")
       .def(
           "step",
-          [](py::object self, Eigen::Ref<const Eigen::Matrix<Scalar, Eigen::Dynamic, 1>> state,
-             Eigen::Ref<const RowMajor> reference, std::optional<double> time) {
+          [](py::object self, StateRef state, Reference reference, std::optional<double> time) {
             if (state.size() != 6) throw py::value_error("state must have 6 entries (p, v)");
             const bool as_matrix = reference.rows() == 3 && reference.cols() == N;
-            const bool as_vector =
-                reference.size() == 3 * N && (reference.rows() == 1 || reference.cols() == 1);
+            const bool as_vector = reference.rows() == 3 * N && reference.cols() == 1;
             if (!as_matrix && !as_vector) {
-              throw py::value_error("reference must be 3×" + std::to_string(N) + " or " +
-                                    std::to_string(3 * N) + " entries");
+              throw py::value_error("reference must be 3×" + std::to_string(N) +
+                                    " or a vector of " + std::to_string(3 * N) + " entries");
             }
             P& p = self.cast<P&>();
             const State<Scalar> x = state;
@@ -256,9 +264,10 @@ void bindPlanner(py::module_& m, const std::string& name) {
           },
           py::arg("state"), py::arg("reference"), py::arg("time") = py::none(),
           "One MPC step: state (6), reference 3×N (column j: desired position at time + (j+1)h) "
-          "or 3N. time: seconds (monotonic); None: h after the last step. Returns the result "
-          "(a view of the planner's last step; the status of a refused step is in it, not "
-          "raised).")
+          "or its columns stacked, [x1, y1, z1, x2, ...] (R.reshape(-1, order='F')). time: "
+          "seconds (monotonic); None: h after the last step. Returns the result (a view of the "
+          "planner's last step; the status of a refused step is in it, not raised). One planner "
+          "must not be used from two threads at once: the GIL is released during the step.")
       .def_property_readonly("result",
                              [](py::object self) {
                                return View{self, &self.cast<P&>().get().result()};

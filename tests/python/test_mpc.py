@@ -231,3 +231,63 @@ def test_gil_is_released_during_a_long_solve():
     if ended - started < 0.05:
         pytest.skip(f"the solve took {ended - started:.3f} s: too short to tell")
     assert len(inside) >= 3, "no Python thread ran while the solver worked"
+
+
+def test_reference_layouts_are_read_in_place_and_agree():
+    reference = lemniscate_reference(3)
+    assert reference.flags.c_contiguous
+    commands = []
+    for layout in (reference, np.asfortranarray(reference), reference.reshape(-1, order="F"),
+                   np.hstack([reference, reference])[:, :20]):
+        planner = mpc.Planner(20)
+        commands.append(np.array(planner.step(START, layout).command))
+    for command in commands[1:]:
+        assert np.array_equal(command, commands[0])
+    with pytest.raises(ValueError):
+        mpc.Planner(20).step(START, reference.reshape(1, -1, order="F"))
+
+
+def test_wrong_values_name_their_field():
+    with pytest.raises(TypeError, match="tracking_weight"):
+        mpc.Planner(20, tracking_weight=(1, 2))
+    with pytest.raises(TypeError, match="sampling_time"):
+        mpc.Planner(20, sampling_time="x")
+    with pytest.raises(TypeError, match="qp"):
+        mpc.Planner(20, qp=mpc.QpSettingsFloat())
+    with pytest.raises(ValueError):
+        mpc.Planner(20.0)
+    with pytest.raises(ValueError):
+        mpc.sim.run("obstacle", 20, "bogus")
+
+
+def test_fallback_statuses_when_the_qp_gives_no_answer():
+    settings = mpc.QpSettings()
+    settings.max_iterations = 1
+    planner = mpc.Planner(20, qp=settings)
+    far = np.tile(np.array([[50.0], [-40.0], [30.0]]), (1, 20))
+    first = planner.step(START, far)
+    assert first.status == mpc.PlannerStatus.Braking and first.hard_qp == mpc.QpStatus.IterationLimit
+    second = planner.step(START, far)
+    assert second.status == mpc.PlannerStatus.PreviousPlanUsed
+    assert second.fallback == mpc.Fallback.PreviousPlan
+    assert np.all(np.isfinite(second.command))
+
+
+def test_warm_start_refuses_what_is_not_a_side():
+    solver = mpc.QpSolver(2, 0)
+    assert solver.set_warm_start(np.array([0, 1])) == mpc.QpSetupStatus.Success
+    assert solver.set_warm_start(np.array([0, 1, 0])) == mpc.QpSetupStatus.InvalidInput
+    with pytest.raises(ValueError):
+        solver.set_warm_start(np.array([300, 0]))
+    with pytest.raises(TypeError):
+        solver.set_warm_start(np.array([0.7, 0.0]))
+
+
+def test_every_enum_has_the_library_text():
+    for value, text in ((mpc.Fallback.SoftRows, "soft rows"), (mpc.InfeasibleRows.Drop, "drop"),
+                        (mpc.ConfigIssue.None_, "none"), (mpc.QpStatus.Optimal, "optimal"),
+                        (mpc.AttitudeMapStatus.Limited, "success, limited by tilt or thrust limits")):
+        assert str(value) == text == mpc.to_string(value)
+    assert mpc.to_string(mpc.SmoothingMode.Continuous) == "cps"
+    assert mpc.succeeded(mpc.QpSetupStatus.Success)
+    assert not mpc.succeeded(mpc.PlannerSetupStatus.InvalidObstacle)

@@ -3,7 +3,9 @@
 The same compiled planner, QP solver and attitude map as the C++ library
 (the extension module mpc._mpc). Statuses are enums: a refused step is
 reported in its result, exactly as in C++, and still carries a safe command;
-wrong shapes or unknown options raise ValueError / TypeError.
+wrong shapes raise ValueError, unknown options or values of the wrong type
+TypeError. An object (planner, solver) must not be used from two threads at
+once: the GIL is released while it works.
 """
 
 from . import _mpc
@@ -43,7 +45,7 @@ def Planner(horizon=20, scalar="double", preset="default", **config):
     min_clearance. Its arrays are read-only views of the planner's memory,
     rewritten by the next step: copy them to keep them.
     """
-    if horizon not in HORIZONS:
+    if type(horizon) is not int or horizon not in HORIZONS:
         raise ValueError(f"horizon must be one of {HORIZONS}, not {horizon!r}")
     cls = getattr(_mpc, f"Planner{horizon}{_scalar_suffix(scalar)}")
     if scalar == "float" and "qp" in config and isinstance(config["qp"], QpSettings):
