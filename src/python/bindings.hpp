@@ -36,7 +36,7 @@ py::array readOnlyView(const Scalar* data, py::ssize_t size, py::handle owner) {
   return view;
 }
 
-/// Binds the planners of one scalar type, named `<prefix><N>` (N = 10, 20, 40).
+/// Binds the planners of one scalar type (planner_bindings.hpp: bindPlanners).
 void bindPlannersDouble(py::module_& m);
 void bindPlannersFloat(py::module_& m);
 

@@ -277,4 +277,13 @@ void bindPlanner(py::module_& m, const std::string& name) {
       });
 }
 
+/// The planners of one scalar type, named Planner<N><suffix> for the
+/// horizons mpc.HORIZONS lists.
+template <typename Scalar>
+void bindPlanners(py::module_& m, const std::string& suffix) {
+  bindPlanner<10, Scalar>(m, "Planner10" + suffix);
+  bindPlanner<20, Scalar>(m, "Planner20" + suffix);
+  bindPlanner<40, Scalar>(m, "Planner40" + suffix);
+}
+
 }  // namespace mpc::python

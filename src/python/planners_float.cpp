@@ -1,12 +1,4 @@
-// mpc.Planner in float for the compiled horizons.
+// The float planners (one translation unit per scalar: they compile in parallel).
 #include "planner_bindings.hpp"
 
-namespace mpc::python {
-
-void bindPlannersFloat(py::module_& m) {
-  bindPlanner<10, float>(m, "Planner10Float");
-  bindPlanner<20, float>(m, "Planner20Float");
-  bindPlanner<40, float>(m, "Planner40Float");
-}
-
-}  // namespace mpc::python
+void mpc::python::bindPlannersFloat(py::module_& m) { bindPlanners<float>(m, "Float"); }
