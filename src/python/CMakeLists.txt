@@ -12,11 +12,8 @@ set_target_properties(mpc_python PROPERTIES OUTPUT_NAME _mpc LIBRARY_OUTPUT_DIRE
 # Binding code compiles at -O2 whatever the preset: -O3 -march=native adds
 # minutes for no gain at the Python call boundary.
 target_compile_options(mpc_python PRIVATE -O2)
-add_custom_command(
-  TARGET mpc_python POST_BUILD
-  COMMAND "${CMAKE_COMMAND}" -E copy_if_different "${CMAKE_CURRENT_SOURCE_DIR}/mpc/__init__.py"
-          "${mpc_python_dir}/__init__.py")
-set(MPC_PYTHON_BUILD_DIR "${PROJECT_BINARY_DIR}/python" PARENT_SCOPE)
+# configure_file re-copies it whenever the source changes (a configure dependency).
+configure_file(mpc/__init__.py "${mpc_python_dir}/__init__.py" COPYONLY)
 
 # Debian's interpreter searches <prefix>/lib/python3.X/dist-packages for
 # prefix /usr/local: `cmake --install <build> --prefix /usr/local` makes

@@ -48,8 +48,6 @@ def Planner(horizon=20, scalar="double", preset="default", **config):
     if type(horizon) is not int or horizon not in HORIZONS:
         raise ValueError(f"horizon must be one of {HORIZONS}, not {horizon!r}")
     cls = getattr(_mpc, f"Planner{horizon}{_scalar_suffix(scalar)}")
-    if scalar == "float" and "qp" in config and isinstance(config["qp"], QpSettings):
-        raise TypeError("a float planner takes qp=mpc.QpSettingsFloat()")
     return cls(preset, **config)
 
 
