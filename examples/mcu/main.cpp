@@ -107,6 +107,21 @@ int main() {
     step_instructions[k] = static_cast<std::uint32_t>(instructions(stop - start));
 
     const auto& result = planner.result();
+#ifdef MCU_STEP_LOG  // one line per step, for profiling: -DMCU_STEP_LOG
+    {
+      mcu::TextLine note;
+      // clang-format off
+      note.text("mcu-step: k=").number(static_cast<std::uint64_t>(k))
+          .text(" instr=").number(step_instructions[k])
+          .text(" rows=").number(static_cast<std::uint64_t>(result.num_rows))
+          .text(" solves=").number(static_cast<std::uint64_t>(result.qp_solves))
+          .text(" changes=").number(static_cast<std::uint64_t>(result.active_set_changes))
+          .text(" active=").number(static_cast<std::uint64_t>(result.qp.active_constraints))
+          .text(" status=").text(mpc::toString(result.status)).text("\n");
+      // clang-format on
+      mcu::writeString(note.c_str());
+    }
+#endif
     if (static_cast<int>(result.status) != host_trace::status[k]) {
       ++status_mismatches;
       mcu::TextLine note;

@@ -234,8 +234,10 @@ bool Planner<N, Scalar, MaxObstacles, MaxRows>::loadReference(
 }
 
 // f = F_x x̄₀ + F_r Y_d + F_u u_prev (eq. 11 differentiated; see cost.hpp).
-// Per axis: f_j = 2q Σ_{i ≥ j} φ_{i−j} (p + (i+1)h v − y_i), less 2s·u_prev at
-// j = 0. False when it overflows.
+// Per axis: f_j = 2q Σ_{i ≥ j} φ_{i−j} eᵢ, eᵢ = p + (i+1)h v − yᵢ, less
+// 2s·u_prev at j = 0. The double integrator's φ_d = h²(d + ½) is linear in d,
+// so G_j = Σ_{i ≥ j} (i − j + ½) eᵢ = G_{j+1} + E_{j+1} + ½e_j with
+// E_j = Σ_{i ≥ j} eᵢ: O(N) per axis, not O(N²). False when it overflows.
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 bool Planner<N, Scalar, MaxObstacles, MaxRows>::fillGradient(const StateVector& x0) {
   if (full_) {
@@ -244,14 +246,16 @@ bool Planner<N, Scalar, MaxObstacles, MaxRows>::fillGradient(const StateVector& 
     gradient_.head(num_inputs).noalias() += full_->from_previous_input * previous_input_;
   } else {
     const Scalar h = config_.sampling_time;
-    Eigen::Matrix<Scalar, N, 1> error;  // free response minus reference, one axis
     for (int a = 0; a < input_size; ++a) {
-      for (int i = 0; i < N; ++i) {
-        error(i) = x0(a) + Scalar(i + 1) * h * x0(3 + a) - reference_(position_size * i + a);
-      }
-      const Scalar weight = Scalar(2) * config_.tracking_weight(a);
-      for (int j = 0; j < N; ++j) {
-        gradient_(input_size * j + a) = weight * phi_.head(N - j).dot(error.tail(N - j));
+      const Scalar weight = Scalar(2) * config_.tracking_weight(a) * h * h;
+      Scalar moment = Scalar(0);  // G_{j+1}
+      Scalar total = Scalar(0);   // E_{j+1}
+      for (int j = N - 1; j >= 0; --j) {
+        const Scalar error =
+            x0(a) + Scalar(j + 1) * h * x0(3 + a) - reference_(position_size * j + a);
+        moment += total + Scalar(0.5) * error;
+        total += error;
+        gradient_(input_size * j + a) = weight * moment;
       }
       gradient_(a) -= Scalar(2) * config_.input_change_weight(a) * previous_input_(a);
     }
@@ -350,12 +354,16 @@ template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 void Planner<N, Scalar, MaxObstacles, MaxRows>::finishStep(const StateVector& x0) {
   // Clamp every input into the bounds: a QP answer is already inside up to
   // its tolerance; a fallback plan is made so here.
+  // The bounds are finite and ordered here (a valid configuration); NaN,
+  // which no plan should hold, would go to the lower bound.
   bool clamped = false;
-  for (int i = 0; i < N; ++i) {
-    const InputVector u = detail::clampInput<Scalar>(inputs_.template segment<3>(3 * i),
-                                                     config_.input_lower, config_.input_upper);
-    clamped = clamped || u != inputs_.template segment<3>(3 * i);
-    inputs_.template segment<3>(3 * i) = u;
+  for (int i = 0; i < num_inputs; ++i) {
+    const Scalar u = inputs_(i);
+    const Scalar lo = lower_(i);
+    const Scalar hi = upper_(i);
+    const Scalar v = u > lo ? (u < hi ? u : hi) : lo;
+    clamped = clamped || !(v == u);
+    inputs_(i) = v;
   }
   // The refinement loop rolled out and measured these very inputs already.
   if (clamped) plan_clearance_.reset();

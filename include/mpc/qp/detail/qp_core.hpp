@@ -174,6 +174,7 @@ class QpCore {
   int *order_, *block_end_, *position_, *block_of_, *next_twin_, *ws_constraint_, *group_;
   int* hessian_block_;  ///< per block: offset of its dense H block (hessian_in_blocks)
   int* inverse_block_;  ///< per block: offset of its dense H⁻¹ block
+  int* row_end_;        ///< per row: one past its last non-zero (entries beyond are zero)
   // Signs.
   signed char *has_earlier_twin_, *ws_sign_, *active_, *warm_, *aside_, *have_direction_;
   Scalar* directions_cache_;  ///< H⁻¹a_k for k < cached_, valid where have_direction_
@@ -239,6 +240,7 @@ QpCore<Scalar>::QpCore(QpState<Scalar>& state, const QpSettings<Scalar>& setting
   group_ = indices + at.indexVector(kBlockGroup);
   hessian_block_ = indices + at.indexVector(kHessianBlock);
   inverse_block_ = indices + at.indexVector(kInverseBlock);
+  row_end_ = indices + at.rowEnds();
   has_earlier_twin_ = signs + at.twinSigns();
   ws_sign_ = signs + at.workingSigns();
   active_ = signs + at.activeSigns();

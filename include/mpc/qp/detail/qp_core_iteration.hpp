@@ -75,13 +75,28 @@ QpStatus QpCore<Scalar>::solve(int m, RowsAccess<Scalar> rows, const Scalar* dir
   }
   if (!allFiniteSum(ConstVectorMap(f_, n_))) return refuse(QpStatus::InvalidInput);
   // A NaN or Inf in a row makes its norm NaN or Inf; so does a row whose norm
-  // overflows, which the violation scaling could not use either.
+  // overflows, which the violation scaling could not use either. The plain
+  // sum of squares serves unless it overflowed or lost entries to underflow.
+  constexpr Scalar safe_low =
+      std::numeric_limits<Scalar>::min() / std::numeric_limits<Scalar>::epsilon();
   for (int k = 0; k < m_; ++k) {
-    Scalar sum = Scalar(0);
-    Scalar big = Scalar(0);
     const Scalar* row = rows_.data + k * rows_.row_stride;
+    Scalar sum = Scalar(0);
+    int end = 0;
+    for (int j = 0; j < n_; ++j) {
+      const Scalar a = row[j * rows_.col_stride];
+      sum += a * a;
+      if (a != Scalar(0)) end = j + 1;
+    }
+    row_end_[k] = end;
+    if (sum > safe_low && sum < inf) {
+      row_norm_[k] = std::sqrt(sum);
+      continue;
+    }
+    Scalar big = Scalar(0);
     for (int j = 0; j < n_; ++j) big = std::max(big, std::abs(row[j * rows_.col_stride]));
     if (!(big < inf)) return refuse(QpStatus::InvalidInput);
+    sum = Scalar(0);
     if (big > Scalar(0)) {
       for (int j = 0; j < n_; ++j) {
         const Scalar a = row[j * rows_.col_stride] / big;

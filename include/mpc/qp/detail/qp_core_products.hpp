@@ -27,7 +27,6 @@ void QpCore<Scalar>::multiplyByBlocks(const Scalar* v, Scalar* out, bool inverse
     while (length > 0 && values[length - 1] == Scalar(0)) --length;
     return length;
   };
-  using BlockView = Eigen::Map<const MatrixX, 0, Eigen::OuterStride<>>;
   if (inverse && state_.num_blocks == 1) {  // one block: the order is the identity
     const int used = support(v, n_);
     VectorMap result(out, n_);
@@ -64,13 +63,7 @@ void QpCore<Scalar>::multiplyByBlocks(const Scalar* v, Scalar* out, bool inverse
         used = std::max(used, support(gathered_ + at, size));
       }
       if (count == 1) {
-        VectorMap segment(result[0], size);
-        if (used == 0) {
-          segment.setZero();
-        } else {
-          segment.noalias() = BlockView(shared, size, used, Eigen::OuterStride<>(stride)) *
-                              ConstVectorMap(rhs[0], used);
-        }
+        sharedBlockProduct<1>(shared, stride, size, used, rhs, result);
       } else if (count == 2) {
         sharedBlockProduct<2>(shared, stride, size, used, rhs, result);
       } else {
@@ -142,12 +135,15 @@ Scalar QpCore<Scalar>::hessianMagnitude(int i, const Scalar* x) const {
   return sum;
 }
 
+// The row kernels read row k up to its last non-zero (row_end_): an
+// obstacle row at sample i touches only the inputs before i.
 template <typename Scalar>
 Scalar QpCore<Scalar>::rowDot(int k, const Scalar* v) const {
   const Scalar* row = rows_.data + k * rows_.row_stride;
-  if (rows_.col_stride == 1) return ConstVectorMap(row, n_).dot(ConstVectorMap(v, n_));
+  const int end = row_end_[k];
+  if (rows_.col_stride == 1) return ConstVectorMap(row, end).dot(ConstVectorMap(v, end));
   Scalar sum = Scalar(0);
-  for (int j = 0; j < n_; ++j) sum += row[j * rows_.col_stride] * v[j];
+  for (int j = 0; j < end; ++j) sum += row[j * rows_.col_stride] * v[j];
   return sum;
 }
 
@@ -155,42 +151,31 @@ template <typename Scalar>
 Scalar QpCore<Scalar>::rowMagnitude(int k, const Scalar* v) const {
   const Scalar* row = rows_.data + k * rows_.row_stride;
   Scalar sum = Scalar(0);
-  for (int j = 0; j < n_; ++j) sum += std::abs(row[j * rows_.col_stride] * v[j]);
+  for (int j = 0; j < row_end_[k]; ++j) sum += std::abs(row[j * rows_.col_stride] * v[j]);
   return sum;
 }
 
 template <typename Scalar>
 void QpCore<Scalar>::rowAxpy(int k, Scalar weight, Scalar* out) const {
   const Scalar* row = rows_.data + k * rows_.row_stride;
+  const int end = row_end_[k];
   if (rows_.col_stride == 1) {
-    VectorMap(out, n_) += weight * ConstVectorMap(row, n_);
+    VectorMap(out, end) += weight * ConstVectorMap(row, end);
     return;
   }
-  for (int j = 0; j < n_; ++j) out[j] += weight * row[j * rows_.col_stride];
+  for (int j = 0; j < end; ++j) out[j] += weight * row[j * rows_.col_stride];
 }
 
 template <typename Scalar>
 void QpCore<Scalar>::rowMagnitudeAxpy(int k, Scalar weight, Scalar* out) const {
   const Scalar* row = rows_.data + k * rows_.row_stride;
-  for (int j = 0; j < n_; ++j) out[j] += weight * std::abs(row[j * rows_.col_stride]);
+  for (int j = 0; j < row_end_[k]; ++j) out[j] += weight * std::abs(row[j * rows_.col_stride]);
 }
 
-// out = A v for all m rows, as one matrix-vector product on the caller's
-// storage: Aᵀ column-major when the rows are contiguous, A itself otherwise.
+// out = A v for all m rows, each over its non-zeros.
 template <typename Scalar>
 void QpCore<Scalar>::rowsTimes(const Scalar* v, Scalar* out) const {
-  if (m_ == 0) return;
-  using View = Eigen::Map<const MatrixX, 0, Eigen::OuterStride<>>;
-  if (rows_.col_stride == 1) {
-    VectorMap(out, m_).noalias() =
-        View(rows_.data, n_, m_, Eigen::OuterStride<>(rows_.row_stride)).transpose() *
-        ConstVectorMap(v, n_);
-  } else if (rows_.row_stride == 1) {
-    VectorMap(out, m_).noalias() =
-        View(rows_.data, m_, n_, Eigen::OuterStride<>(rows_.col_stride)) * ConstVectorMap(v, n_);
-  } else {
-    for (int k = 0; k < m_; ++k) out[k] = rowDot(k, v);
-  }
+  for (int k = 0; k < m_; ++k) out[k] = rowDot(k, v);
 }
 
 }  // namespace mpc::detail

@@ -39,15 +39,16 @@ void QpCore<Scalar>::setMultipliers() {
     } else {
       height = Scalar(0);
       const Scalar* row = rows_.data + (c - n_) * rows_.row_stride;
-      for (int j = 0; j < n_; ++j) {
+      for (int j = 0; j < row_end_[c - n_]; ++j) {
         const Scalar a = std::abs(row[j * rows_.col_stride]);
         if (a == Scalar(0)) continue;
         height = std::max(height, a);
+        if (first >= 0 && group_[block_of_[j]] == first) continue;  // joined already
         const int b = root(block_of_[j]);
         if (first < 0) {
           first = b;
         } else if (b != root(first)) {
-          group_[b] = root(first);
+          group_[b] = first = root(first);
         }
       }
     }
@@ -96,13 +97,17 @@ Scalar QpCore<Scalar>::verify(bool may_refine) {
     // (kept in candidate_), and an entry that fails is measured again with
     // the exact magnitude.
     candidate_of_ = -1;
-    for (int i = 0; i < n_; ++i) size[i] = candidate_[i] = std::abs(r[i]);
-    info_.objective = Scalar(0.5) * ConstVectorMap(x_, n_).dot(ConstVectorMap(r, n_)) +
-                      ConstVectorMap(f_, n_).dot(ConstVectorMap(x_, n_));
+    Scalar quadratic = Scalar(0);
+    Scalar linear = Scalar(0);
     for (int i = 0; i < n_; ++i) {
-      r[i] += f_[i] + bound_mult_[i];
-      size[i] += std::abs(f_[i]) + std::abs(bound_mult_[i]);
+      const Scalar hx = r[i];
+      quadratic += x_[i] * hx;
+      linear += f_[i] * x_[i];
+      candidate_[i] = std::abs(hx);
+      r[i] = hx + f_[i] + bound_mult_[i];
+      size[i] = candidate_[i] + std::abs(f_[i]) + std::abs(bound_mult_[i]);
     }
+    info_.objective = Scalar(0.5) * quadratic + linear;
     for (int k = 0; k < m_; ++k) {
       if (row_mult_[k] == Scalar(0)) continue;
       rowAxpy(k, row_mult_[k], r);
@@ -110,14 +115,19 @@ Scalar QpCore<Scalar>::verify(bool may_refine) {
     }
     // Stationarity entry by entry against its own terms' magnitude (the
     // componentwise backward error); a wrong-signed multiplier against the
-    // entries its normal touches.
+    // entries its normal touches. The ratio is divided out only for an entry
+    // that can raise the worst so far (NaN included).
     const Scalar dual_tol = settings_.dual_tolerance;
-    for (int i = 0; i < n_; ++i) {
-      if (std::abs(r[i]) > dual_tol * size[i]) size[i] += hessianMagnitude(i, x_) - candidate_[i];
-    }
     Scalar worst = Scalar(0);
-    for (int i = 0; i < n_; ++i) worst = std::max(worst, ratio(std::abs(r[i]), dual_tol * size[i]));
-    info_.dual_residual = ConstVectorMap(r, n_).cwiseAbs().maxCoeff();
+    Scalar residual = Scalar(0);
+    for (int i = 0; i < n_; ++i) {
+      const Scalar measured = std::abs(r[i]);
+      if (measured > dual_tol * size[i]) size[i] += hessianMagnitude(i, x_) - candidate_[i];
+      const Scalar allowance = dual_tol * size[i];
+      if (!(measured <= worst * allowance)) worst = std::max(worst, ratio(measured, allowance));
+      residual = std::max(residual, measured);
+    }
+    info_.dual_residual = residual;
     wrong_sign_ = -1;
     Scalar worst_sign = Scalar(0);
     for (int i = 0; i < q; ++i) {
@@ -129,7 +139,7 @@ Scalar QpCore<Scalar>::verify(bool may_refine) {
         measured = ratio(wrong, dual_tol * size[c]);
       } else {
         const Scalar* row = rows_.data + (c - n_) * rows_.row_stride;
-        for (int j = 0; j < n_; ++j) {
+        for (int j = 0; j < row_end_[c - n_]; ++j) {
           const Scalar a = std::abs(row[j * rows_.col_stride]);
           if (a > Scalar(0)) measured = std::max(measured, ratio(wrong * a, dual_tol * size[j]));
         }
@@ -152,7 +162,10 @@ Scalar QpCore<Scalar>::verify(bool may_refine) {
         worst = std::max(worst, ratio(excess, tol * (normalNorm(c) + normalMagnitude(c, x_))));
       }
     };
-    for (int i = 0; i < n_; ++i) check(i, x_[i], lb_[i], ub_[i]);
+    for (int i = 0; i < n_; ++i) {
+      if (active_[i] == 0 && x_[i] >= lb_[i] && x_[i] <= ub_[i]) continue;  // nothing to measure
+      check(i, x_[i], lb_[i], ub_[i]);
+    }
     rowsTimes(x_, row_value_);
     for (int k = 0; k < m_; ++k) check(n_ + k, row_value_[k], la_[k], ua_[k]);
     info_.primal_residual = violation;

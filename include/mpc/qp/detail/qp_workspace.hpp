@@ -17,7 +17,7 @@ namespace mpc::detail {
 /// m general rows and diagonal blocks of H of at most b variables (b = n: any
 /// H). With s = sizeof(Scalar), the workspace takes
 ///
-///   s · (2nb + n(n−1)/2 + 17n + 6m + kn)  +  4 · 9n  +  (5n + 3m + k)  bytes
+///   s · (2nb + n(n−1)/2 + 17n + 6m + kn)  +  4 · (9n + m)  +  (5n + 3m + k)  bytes
 ///
 /// for b < n, and the same with 2nb replaced by n² + n(n+1)/2 for b = n;
 /// k = min(m, 12) cached row directions:
@@ -27,8 +27,8 @@ namespace mpc::detail {
 /// triangle when the dense blocks do not fit; the working set's Gram factor,
 /// strictly lower part packed (at most n constraints are ever independent);
 /// 17 vectors of n and 6 of m; H⁻¹a of the first k rows, formed when they
-/// first enter in a solve; nine index vectors of n; five sign vectors (n or
-/// n + m each).
+/// first enter in a solve; nine index vectors of n and one of m (where each
+/// row's non-zeros end); five sign vectors (n or n + m each).
 struct QpWorkspaceSize {
   long scalars;
   long indices;
@@ -86,6 +86,7 @@ struct QpLayout {
   constexpr long vector(QpVector k) const { return vectors + k * n; }
   constexpr long rowVector(QpRowVector k) const { return row_vectors + k * m; }
   constexpr long indexVector(QpIndexVector k) const { return k * n; }
+  constexpr long rowEnds() const { return kIndexVectorCount * n; }
   // Signs: has-earlier-twin (n), working-set sides (n), then the active
   // set, the warm start and the set-aside flags (n + m each), then which
   // cached directions are formed (cached).
@@ -96,7 +97,7 @@ struct QpLayout {
   constexpr long asideSigns() const { return 4 * n + 2 * m; }
   constexpr long directionSigns() const { return 5 * n + 3 * m; }
   constexpr QpWorkspaceSize size() const {
-    return {scalars, kIndexVectorCount * n, 5 * n + 3 * m + cached};
+    return {scalars, kIndexVectorCount * n + m, 5 * n + 3 * m + cached};
   }
 };
 

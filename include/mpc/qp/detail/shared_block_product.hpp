@@ -1,4 +1,4 @@
-// out_r = B g_r for two or three vectors g_r that share one square block B:
+// out_r = B g_r for one to three vectors g_r that share one square block B:
 // the H⁻¹ blocks of the MPC's x, y and z axes are equal when the weights are,
 // and x₀ = −H⁻¹f then multiplies one block by three vectors.
 #pragma once
@@ -7,6 +7,7 @@
 
 namespace mpc::detail {
 
+#ifdef EIGEN_VECTORIZE
 // Rows [first_row, …) of every product in panels of `Rows`: each panel of B
 // is loaded once for all `Count` vectors, which is what makes this faster than
 // `Count` mat-vecs (those are bound by loading B). Returns the first row left.
@@ -27,15 +28,65 @@ Eigen::Index sharedPanels(const Scalar* block, Eigen::Index stride, Eigen::Index
   }
   return p;
 }
+#else
+// Without SIMD registers (a Cortex-M's FPU): panels of `Rows` rows whose
+// Rows·Count sums stay in floating-point registers (16 of the FPU's 32 at
+// most), where Eigen's wider panels spill every sum to memory at every column.
+template <int Rows, int Count, typename Scalar>
+Eigen::Index sharedPanels(const Scalar* block, Eigen::Index stride, Eigen::Index size,
+                          Eigen::Index cols, Eigen::Index first_row, const Scalar* const* rhs,
+                          Scalar* const* out) {
+  Eigen::Index p = first_row;
+  for (; p + Rows <= size; p += Rows) {
+    Scalar sum[Count][Rows] = {};
+    const Scalar* column = block + p;
+    for (Eigen::Index j = 0; j < cols; ++j, column += stride) {
+      Scalar b[Rows];
+#pragma GCC unroll 8
+      for (int i = 0; i < Rows; ++i) b[i] = column[i];
+#pragma GCC unroll 3
+      for (int r = 0; r < Count; ++r) {
+        const Scalar g = rhs[r][j];
+#pragma GCC unroll 8
+        for (int i = 0; i < Rows; ++i) sum[r][i] += b[i] * g;
+      }
+    }
+#pragma GCC unroll 3
+    for (int r = 0; r < Count; ++r) {
+#pragma GCC unroll 8
+      for (int i = 0; i < Rows; ++i) out[r][p + i] = sum[r][i];
+    }
+  }
+  return p;
+}
+#endif
 
-/// out[r][0 … size) = B · rhs[r][0 … size) for r < Count (2 or 3), B the
+/// out[r][0 … size) = B · rhs[r][0 … size) for r < Count (1 to 3), B the
 /// size×size block at `block` with column stride `stride`, when rhs[r][j] = 0
 /// for j ≥ cols (only B's first `cols` columns are read). No aliasing.
 template <int Count, typename Scalar>
 void sharedBlockProduct(const Scalar* block, Eigen::Index stride, Eigen::Index size,
                         Eigen::Index cols, const Scalar* const* rhs, Scalar* const* out) {
+#ifdef EIGEN_VECTORIZE
+  if constexpr (Count == 1) {
+    using BlockView = Eigen::Map<const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>, 0,
+                                 Eigen::OuterStride<>>;
+    Eigen::Map<Eigen::Matrix<Scalar, Eigen::Dynamic, 1>> result(out[0], size);
+    if (cols == 0) {
+      result.setZero();  // Eigen is not given empty products (see the tests' UBSan note)
+    } else {
+      result.noalias() = BlockView(block, size, cols, Eigen::OuterStride<>(stride)) *
+                         Eigen::Map<const Eigen::Matrix<Scalar, Eigen::Dynamic, 1>>(rhs[0], cols);
+    }
+    return;
+  }
   Eigen::Index p = sharedPanels<32, Count>(block, stride, size, cols, 0, rhs, out);
   p = sharedPanels<8, Count>(block, stride, size, cols, p, rhs, out);
+#else
+  Eigen::Index p =
+      sharedPanels<(Count == 3 ? 4 : 8), Count>(block, stride, size, cols, 0, rhs, out);
+  p = sharedPanels<2, Count>(block, stride, size, cols, p, rhs, out);
+#endif
   for (; p < size; ++p) {
     Scalar sum[Count] = {};
     for (Eigen::Index j = 0; j < cols; ++j) {
