@@ -150,11 +150,10 @@ bool Planner<N, Scalar, MaxObstacles, MaxRows>::addRow(int obstacle, int sample,
     hard_directions_.col(k).head(num_inputs).noalias() =
         full_->hinv_phi_t.middleCols(input_size * (sample - 1), input_size) * normal;
   } else {
-    for (int j = 0; j < N; ++j) {
-      for (int a = 0; a < input_size; ++a) {
-        hard_directions_(input_size * j + a, k) =
-            normal(a) * axis_hinv_phi_t_(j, a * N + sample - 1);
-      }
+    for (int a = 0; a < input_size; ++a) {
+      const Scalar* column = axis_hinv_phi_t_.col(a * N + sample - 1).data();
+      Scalar* direction = hard_directions_.col(k).data() + a;
+      for (int j = 0; j < N; ++j) direction[input_size * j] = normal(a) * column[j];
     }
   }
   result_.rows[static_cast<std::size_t>(k)] = ObstacleRowInfo{obstacle, sample};

@@ -8,6 +8,7 @@
 #include <mpc/qp/detail/gram_ldl.hpp>
 #include <mpc/qp/detail/qp_workspace.hpp>
 #include <mpc/qp/detail/shared_block_product.hpp>
+#include <mpc/qp/detail/vector_kernels.hpp>
 #include <mpc/qp/qp_types.hpp>
 
 #include <Eigen/Core>
@@ -169,7 +170,7 @@ class QpCore {
   Scalar* hessian_;
   Scalar *f_, *lb_, *ub_, *x_unc_, *x_, *bound_mult_, *gathered_, *product_;
   Scalar *lambda_star_, *lambda_, *column_, *direction_, *candidate_, *scratch_a_, *scratch_b_;
-  Scalar *la_, *ua_, *row_norm_, *row_value_, *row_unc_, *row_mult_;
+  Scalar *la_, *ua_, *row_norm_, *row_height_, *row_value_, *row_unc_, *row_mult_;  // height: ‖a‖∞
   // Indices.
   int *order_, *block_end_, *position_, *block_of_, *next_twin_, *ws_constraint_, *group_;
   int* hessian_block_;  ///< per block: offset of its dense H block (hessian_in_blocks)
@@ -228,6 +229,7 @@ QpCore<Scalar>::QpCore(QpState<Scalar>& state, const QpSettings<Scalar>& setting
   la_ = scalars + at.rowVector(kRowLower);
   ua_ = scalars + at.rowVector(kRowUpper);
   row_norm_ = scalars + at.rowVector(kRowNorm);
+  row_height_ = scalars + at.rowVector(kRowHeight);
   row_value_ = scalars + at.rowVector(kRowValue);
   row_unc_ = scalars + at.rowVector(kRowUnconstrained);
   row_mult_ = scalars + at.rowVector(kRowMultipliers);

@@ -73,7 +73,7 @@ QpStatus QpCore<Scalar>::solve(int m, RowsAccess<Scalar> rows, const Scalar* dir
     if (!(la_[k] <= ua_[k]) || !(la_[k] < inf) || !(ua_[k] > -inf))
       return refuse(QpStatus::InvalidInput);
   }
-  if (!allFiniteSum(ConstVectorMap(f_, n_))) return refuse(QpStatus::InvalidInput);
+  if (!allFiniteEntries(f_, n_)) return refuse(QpStatus::InvalidInput);
   // A NaN or Inf in a row makes its norm NaN or Inf; so does a row whose norm
   // overflows, which the violation scaling could not use either. The plain
   // sum of squares serves unless it overflowed or lost entries to underflow.
@@ -81,24 +81,25 @@ QpStatus QpCore<Scalar>::solve(int m, RowsAccess<Scalar> rows, const Scalar* dir
       std::numeric_limits<Scalar>::min() / std::numeric_limits<Scalar>::epsilon();
   for (int k = 0; k < m_; ++k) {
     const Scalar* row = rows_.data + k * rows_.row_stride;
+    int end = n_;
+    while (end > 0 && row[(end - 1) * rows_.col_stride] == Scalar(0)) --end;
+    row_end_[k] = end;
     Scalar sum = Scalar(0);
-    int end = 0;
-    for (int j = 0; j < n_; ++j) {
+    Scalar big = Scalar(0);
+    for (int j = 0; j < end; ++j) {
       const Scalar a = row[j * rows_.col_stride];
       sum += a * a;
-      if (a != Scalar(0)) end = j + 1;
+      big = std::max(big, std::abs(a));
     }
-    row_end_[k] = end;
+    row_height_[k] = big;
     if (sum > safe_low && sum < inf) {
       row_norm_[k] = std::sqrt(sum);
       continue;
     }
-    Scalar big = Scalar(0);
-    for (int j = 0; j < n_; ++j) big = std::max(big, std::abs(row[j * rows_.col_stride]));
     if (!(big < inf)) return refuse(QpStatus::InvalidInput);
     sum = Scalar(0);
     if (big > Scalar(0)) {
-      for (int j = 0; j < n_; ++j) {
+      for (int j = 0; j < end; ++j) {
         const Scalar a = row[j * rows_.col_stride] / big;
         sum += a * a;
       }
@@ -108,7 +109,7 @@ QpStatus QpCore<Scalar>::solve(int m, RowsAccess<Scalar> rows, const Scalar* dir
   }
   if (directions_ != nullptr) {
     for (int k = 0; k < m_; ++k) {
-      if (!allFiniteSum(ConstVectorMap(directions_ + k * direction_stride_, n_))) {
+      if (!allFiniteEntries(directions_ + k * direction_stride_, n_)) {
         return refuse(QpStatus::InvalidInput);
       }
     }
@@ -239,7 +240,7 @@ QpStatus QpCore<Scalar>::iterate() {
         lambda_[i] = Scalar(s) * (free_value - activeValue(c, s));
       }
       ldl_.solve(lambda_, lambda_);
-      if (!allFiniteSum(ConstVectorMap(lambda_, q))) return QpStatus::NumericalError;
+      if (!allFiniteEntries(lambda_, q)) return QpStatus::NumericalError;
 
       // 2. Dual feasibility, relative to the multipliers' scale. A negative
       //    inequality multiplier: step from λ* towards λ until the first one

@@ -141,7 +141,7 @@ template <typename Scalar>
 Scalar QpCore<Scalar>::rowDot(int k, const Scalar* v) const {
   const Scalar* row = rows_.data + k * rows_.row_stride;
   const int end = row_end_[k];
-  if (rows_.col_stride == 1) return ConstVectorMap(row, end).dot(ConstVectorMap(v, end));
+  if (rows_.col_stride == 1) return dotProduct(row, v, end);
   Scalar sum = Scalar(0);
   for (int j = 0; j < end; ++j) sum += row[j * rows_.col_stride] * v[j];
   return sum;

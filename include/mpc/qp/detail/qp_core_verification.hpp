@@ -28,8 +28,9 @@ void QpCore<Scalar>::setMultipliers() {
     return b;
   };
   for (int b = 0; b < blocks; ++b) group_[b] = b;
+  int groups = blocks;
   // Per member: ‖N‖∞ in column_, the first block it touches in direction_
-  // (−1: none), its blocks joined into one group.
+  // (−1: none), its blocks joined into one group (until all are one).
   for (int i = 0; i < q; ++i) {
     const int c = ws_constraint_[i];
     int first = -1;
@@ -37,18 +38,18 @@ void QpCore<Scalar>::setMultipliers() {
     if (c < n_) {
       first = block_of_[c];
     } else {
-      height = Scalar(0);
-      const Scalar* row = rows_.data + (c - n_) * rows_.row_stride;
-      for (int j = 0; j < row_end_[c - n_]; ++j) {
-        const Scalar a = std::abs(row[j * rows_.col_stride]);
-        if (a == Scalar(0)) continue;
-        height = std::max(height, a);
-        if (first >= 0 && group_[block_of_[j]] == first) continue;  // joined already
+      const int k = c - n_;
+      height = row_height_[k];
+      const Scalar* row = rows_.data + k * rows_.row_stride;
+      for (int j = 0; j < row_end_[k]; ++j) {
+        if (row[j * rows_.col_stride] == Scalar(0)) continue;
+        if (first >= 0 && (groups == 1 || group_[block_of_[j]] == first)) continue;  // joined
         const int b = root(block_of_[j]);
         if (first < 0) {
           first = b;
         } else if (b != root(first)) {
           group_[b] = first = root(first);
+          --groups;
         }
       }
     }
@@ -159,6 +160,9 @@ Scalar QpCore<Scalar>::verify(bool may_refine) {
       if (held != 0) excess = std::abs(value - activeValue(c, held));
       if (!(excess == Scalar(0))) {  // NaN continues too
         violation = std::max(violation, excess);
+        // |N|ᵀ|x| ≥ |Nᵀx|: what cannot raise the worst even against the
+        // smaller allowance is not measured exactly.
+        if (excess <= worst * (tol * (normalNorm(c) + std::abs(value)))) return;
         worst = std::max(worst, ratio(excess, tol * (normalNorm(c) + normalMagnitude(c, x_))));
       }
     };
@@ -222,9 +226,8 @@ QpStatus QpCore<Scalar>::finish(QpStatus status) {
     const int c = ws_constraint_[i];
     if (isEquality(c)) active_[c] = static_cast<signed char>(QpSide::Upper);  // as documented
   }
-  const bool finite_answer = allFiniteSum(ConstVectorMap(x_, n_)) &&
-                             allFiniteSum(ConstVectorMap(bound_mult_, n_)) &&
-                             allFiniteSum(ConstVectorMap(row_mult_, max_m_));
+  const bool finite_answer = allFiniteEntries(x_, n_) && allFiniteEntries(bound_mult_, n_) &&
+                             allFiniteEntries(row_mult_, max_m_);
   // Overflow (data near the floating-point range) leaves no trustworthy
   // answer: report it as bad input rather than let inf or NaN out.
   if (!finite_answer || !std::isfinite(info_.objective) || !std::isfinite(info_.primal_residual) ||
