@@ -1,6 +1,8 @@
 # Catch2 (v2) tests and the package-consumer tests.
 #
 #   mpc_tests        tests/main.cpp + tests/test_*.cpp
+#   mpc_scalar_tests tests/main.cpp + tests/test_qp_kernels.cpp on Eigen's
+#                    scalar paths (EIGEN_DONT_VECTORIZE)
 #   mpc_alloc_tests  tests/main.cpp + tests/alloc_*.cpp, every object built
 #                    with EIGEN_RUNTIME_NO_MALLOC (a separate binary: the
 #                    macro changes Eigen's inline functions, so mixing it
@@ -72,6 +74,15 @@ if(MPC_TEST_SOURCES)
   if(nlohmann_json_FOUND)
     target_link_libraries(mpc_tests PRIVATE nlohmann_json::nlohmann_json)
   endif()
+endif()
+
+# The QP kernels once more on Eigen's scalar paths (EIGEN_DONT_VECTORIZE),
+# which a Cortex-M runs and which the solver's kernels replace by their own
+# (no harness: its objects are built with SIMD, and mixing the two breaks the ODR).
+if(MPC_TEST_SOURCES)
+  mpc_add_test_executable(mpc_scalar_tests "" "scalar/"
+                          "${CMAKE_CURRENT_SOURCE_DIR}/test_qp_kernels.cpp")
+  target_compile_definitions(mpc_scalar_tests PRIVATE EIGEN_DONT_VECTORIZE)
 endif()
 
 if(MPC_ALLOC_TEST_SOURCES)

@@ -138,6 +138,9 @@ struct RandomQpOptions {
   double p_fixed = 0.05;   ///< probability a bound is an equality lb = ub (within the budget)
   double p_tight = 0.2;    ///< probability a side passes exactly through the feasible point
   double p_sparse = 0.3;   ///< probability an entry of a row is zero
+  /// Probability that a row's entries past a random length are all zero, as
+  /// an obstacle row touches only the inputs before its sample.
+  double p_short = 0.0;
   /// H is block diagonal up to a permutation with at most this many blocks
   /// (each variable joins a random one), as the MPC's per-axis H is.
   int blocks = 1;
@@ -200,6 +203,7 @@ inline QpData<double> randomFeasibleQp(Rng& rng, const RandomQpOptions& o,
     for (int j = 0; j < n; ++j) {
       if (rng.chance(o.p_sparse)) a(j) = 0.0;
     }
+    if (o.p_short > 0.0 && rng.chance(o.p_short)) a.tail(n - rng.integer(1, n)).setZero();
     if (a.cwiseAbs().maxCoeff() == 0.0) a(rng.integer(0, n - 1)) = 1.0;
     qp.A.row(k) = a.transpose();
     const double v = a.dot(xf);
