@@ -331,12 +331,12 @@ TEST_CASE("QP trust: the fuzz corpus and every fuzzing find replay cleanly", "[q
 
 TEST_CASE("QP trust: the workspace fits a flight controller", "[qp][trust][memory]") {
   static_assert(sizeof(mpc::QpSolver<float, 60, 60>) <= 40 * 1024, "float 60x60 within 40 KiB");
-  CHECK(mpc::QpSolver<float>::workspaceBytes(60, 60) == 4 * (8640 + 720) + 2400 + 480 + 12);
-  // s·(n² + n(n+1)/2 + n(n−1)/2 + 17n + 7m + kn) + 4·(9n + m) + (5n + 3m + k) bytes,
+  CHECK(mpc::QpSolver<float>::workspaceBytes(60, 60) == 4 * (8580 + 720) + 2400 + 480 + 12);
+  // s·(n² + n(n+1)/2 + n(n−1)/2 + 17n + 6m + kn) + 4·(9n + m) + (5n + 3m + k) bytes,
   // k = min(m, 12); with blocks of at most b < n, 2nb replaces n² + n(n+1)/2.
-  CHECK(mpc::QpSolver<double>::workspaceBytes(60, 60) == 8 * (8640 + 720) + 2400 + 480 + 12);
+  CHECK(mpc::QpSolver<double>::workspaceBytes(60, 60) == 8 * (8580 + 720) + 2400 + 480 + 12);
   CHECK(mpc::QpSolver<float>::workspaceBytes(61, 40, 20) ==
-        4 * (2 * 61 * 20 + 61 * 60 / 2 + 17 * 61 + 7 * 40 + 12 * 61) + 4 * (9 * 61 + 40) + 5 * 61 +
+        4 * (2 * 61 * 20 + 61 * 60 / 2 + 17 * 61 + 6 * 40 + 12 * 61) + 4 * (9 * 61 + 40) + 5 * 61 +
             120 + 12);
   // Copies are plain and independent (the test of qp random checks answers).
   mpc::QpSolver<float, 4, 2> a;

@@ -42,6 +42,13 @@ namespace detail {
 /// ‖v‖ without overflow or underflow in the squares (a sphere 2⁶⁰⁰ m away
 /// is 2⁶⁰⁰ m away, not infinitely far): the plain norm when its square is
 /// comfortably normal and finite, else ‖v‖∞·‖v/‖v‖∞‖.
+template <typename Scalar, int Rows>
+Scalar scaledNorm(const Eigen::Matrix<Scalar, Rows, 1>& v) {
+  const Scalar scale = v.cwiseAbs().maxCoeff();
+  if (!(scale > Scalar(0)) || !std::isfinite(scale)) return scale;
+  return scale * (v / scale).norm();
+}
+
 template <typename Derived>
 typename Derived::Scalar safeNorm(const Eigen::MatrixBase<Derived>& v) {
   using Scalar = typename Derived::Scalar;
@@ -50,9 +57,8 @@ typename Derived::Scalar safeNorm(const Eigen::MatrixBase<Derived>& v) {
       squared > std::numeric_limits<Scalar>::min() * Scalar(4)) {
     return std::sqrt(squared);
   }
-  const Scalar scale = v.cwiseAbs().maxCoeff();
-  if (!(scale > Scalar(0)) || !std::isfinite(scale)) return scale;
-  return scale * (v / scale).norm();
+  // Rare: kept out of line, so that the common case inlines.
+  return scaledNorm(typename Derived::PlainObject(v));
 }
 }  // namespace detail
 

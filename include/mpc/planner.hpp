@@ -212,6 +212,7 @@ class Planner {
 
   // Between steps.
   std::array<ObstacleType, static_cast<std::size_t>(MaxObstacles)> obstacles_{};
+  std::array<bool, static_cast<std::size_t>(MaxObstacles)> moving_{};  ///< velocity ≠ 0
   int num_obstacles_ = 0;
   PathSmoother<Scalar> smoother_;
   InputVector previous_input_ = InputVector::Zero();

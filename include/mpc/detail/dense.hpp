@@ -10,17 +10,6 @@
 
 namespace mpc::detail {
 
-/// True when every entry is finite: x − x is 0 for finite x and NaN for ±Inf
-/// and NaN, so the sum is exactly 0 only then (and cannot overflow). Written
-/// as a sum because Eigen vectorises sums, where allFinite() tests entry by
-/// entry (docs/development.md: speed notes). Runs every planner step.
-template <typename Derived>
-bool allFinite(const Eigen::MatrixBase<Derived>& m) {
-  using Scalar = typename Derived::Scalar;
-  if (m.size() == 0) return true;
-  return (m - m).sum() == Scalar(0);
-}
-
 /// out = a·b. `out` must already have the right size and must not alias a or b.
 template <typename DerivedA, typename DerivedB, typename DerivedOut>
 void multiply(const Eigen::MatrixBase<DerivedA>& a, const Eigen::MatrixBase<DerivedB>& b,

@@ -46,7 +46,7 @@ template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 Position<Scalar> Planner<N, Scalar, MaxObstacles, MaxRows>::centreAt(int obstacle,
                                                                      int sample) const {
   const auto& ob = obstacles_[static_cast<std::size_t>(obstacle)];
-  if ((ob.velocity.array() == Scalar(0)).all()) return ob.centre;  // static: whatever the time
+  if (!moving_[static_cast<std::size_t>(obstacle)]) return ob.centre;  // whatever the time
   const Scalar since = ob.time ? now_ - *ob.time : Scalar(0);
   return ob.centre + (since + Scalar(sample) * config_.sampling_time) * ob.velocity;
 }

@@ -216,7 +216,10 @@ PlannerSetupStatus Planner<N, Scalar, MaxObstacles, MaxRows>::setObstacles(
     if (!isValid(o) || ++count > MaxObstacles) return PlannerSetupStatus::InvalidObstacle;
   }
   num_obstacles_ = 0;
-  for (const auto& o : obstacles) obstacles_[static_cast<std::size_t>(num_obstacles_++)] = o;
+  for (const auto& o : obstacles) {
+    moving_[static_cast<std::size_t>(num_obstacles_)] = !(o.velocity.array() == Scalar(0)).all();
+    obstacles_[static_cast<std::size_t>(num_obstacles_++)] = o;
+  }
   return PlannerSetupStatus::Success;
 }
 

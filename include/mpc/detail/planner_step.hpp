@@ -3,9 +3,9 @@
 // their refinements, the fallbacks, and what the next step keeps.
 #pragma once
 
-#include <mpc/detail/dense.hpp>
 #include <mpc/detail/receding_horizon.hpp>
 #include <mpc/planner.hpp>
+#include <mpc/qp/detail/vector_kernels.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -230,7 +230,7 @@ bool Planner<N, Scalar, MaxObstacles, MaxRows>::loadReference(
   } else {
     return false;
   }
-  return detail::allFinite(reference_);
+  return detail::allFiniteSum(reference_);
 }
 
 // f = F_x x̄₀ + F_r Y_d + F_u u_prev (eq. 11 differentiated; see cost.hpp).
@@ -261,7 +261,7 @@ bool Planner<N, Scalar, MaxObstacles, MaxRows>::fillGradient(const StateVector& 
     }
   }
   gradient_(slack) = Scalar(0);
-  return detail::allFinite(gradient_);
+  return detail::allFiniteSum(gradient_);
 }
 
 // x̂ᵢ₊₁ = A x̂ᵢ + B ûᵢ from x̄₀: the plan's states, O(N) rather than B'Û.
@@ -370,7 +370,7 @@ void Planner<N, Scalar, MaxObstacles, MaxRows>::finishStep(const StateVector& x0
   if (!plan_clearance_) rollOut(x0, inputs_);
   // A finite state so large that the roll-out overflows (step() refuses
   // those whose free motion does): publish it held, never an infinite plan.
-  if (!detail::allFinite(result_.predicted_states)) {
+  if (!detail::allFiniteSum(result_.predicted_states)) {
     plan_clearance_.reset();
     for (int i = 0; i < N; ++i) result_.predicted_states.col(i) = x0;
   }

@@ -19,16 +19,6 @@
 
 namespace mpc::detail {
 
-/// True when every entry is finite: x − x is 0 for finite x and NaN for ±Inf
-/// and NaN, so the sum is exactly 0 only then (and cannot overflow). A sum
-/// vectorises; an entry-by-entry test does not.
-template <typename Derived>
-bool allFiniteSum(const Eigen::MatrixBase<Derived>& m) {
-  using Scalar = typename Derived::Scalar;
-  if (m.size() == 0) return true;
-  return (m - m).sum() == Scalar(0);
-}
-
 /// How the general rows are read: row k of A, entry j, is at
 /// data[k·row_stride + j·col_stride] (the caller's matrix, valid for one call).
 template <typename Scalar>
@@ -170,7 +160,7 @@ class QpCore {
   Scalar* hessian_;
   Scalar *f_, *lb_, *ub_, *x_unc_, *x_, *bound_mult_, *gathered_, *product_;
   Scalar *lambda_star_, *lambda_, *column_, *direction_, *candidate_, *scratch_a_, *scratch_b_;
-  Scalar *la_, *ua_, *row_norm_, *row_height_, *row_value_, *row_unc_, *row_mult_;  // height: ‖a‖∞
+  Scalar *la_, *ua_, *row_norm_, *row_value_, *row_unc_, *row_mult_;
   // Indices.
   int *order_, *block_end_, *position_, *block_of_, *next_twin_, *ws_constraint_, *group_;
   int* hessian_block_;  ///< per block: offset of its dense H block (hessian_in_blocks)
@@ -185,7 +175,8 @@ class QpCore {
   RowsAccess<Scalar> rows_;
   const Scalar* directions_ = nullptr;
   Eigen::Index direction_stride_ = 0;
-  int candidate_of_ = -1;  ///< constraint whose H⁻¹N is in candidate_, −1: none
+  int candidate_of_ = -1;            ///< constraint whose H⁻¹N is in candidate_, −1: none
+  bool row_values_current_ = false;  ///< row_value_ holds A x for the current x
   int iteration_limit_ = 0;
   int rebuild_limit_ = 0;
   int updates_since_rebuild_ = 0;
@@ -229,7 +220,6 @@ QpCore<Scalar>::QpCore(QpState<Scalar>& state, const QpSettings<Scalar>& setting
   la_ = scalars + at.rowVector(kRowLower);
   ua_ = scalars + at.rowVector(kRowUpper);
   row_norm_ = scalars + at.rowVector(kRowNorm);
-  row_height_ = scalars + at.rowVector(kRowHeight);
   row_value_ = scalars + at.rowVector(kRowValue);
   row_unc_ = scalars + at.rowVector(kRowUnconstrained);
   row_mult_ = scalars + at.rowVector(kRowMultipliers);

@@ -85,17 +85,17 @@ QpStatus QpCore<Scalar>::solve(int m, RowsAccess<Scalar> rows, const Scalar* dir
     while (end > 0 && row[(end - 1) * rows_.col_stride] == Scalar(0)) --end;
     row_end_[k] = end;
     Scalar sum = Scalar(0);
-    Scalar big = Scalar(0);
-    for (int j = 0; j < end; ++j) {
-      const Scalar a = row[j * rows_.col_stride];
-      sum += a * a;
-      big = std::max(big, std::abs(a));
+    if (rows_.col_stride == 1) {
+      sum = dotProduct(row, row, end);
+    } else {
+      for (int j = 0; j < end; ++j) sum += row[j * rows_.col_stride] * row[j * rows_.col_stride];
     }
-    row_height_[k] = big;
     if (sum > safe_low && sum < inf) {
       row_norm_[k] = std::sqrt(sum);
       continue;
     }
+    Scalar big = Scalar(0);
+    for (int j = 0; j < end; ++j) big = std::max(big, std::abs(row[j * rows_.col_stride]));
     if (!(big < inf)) return refuse(QpStatus::InvalidInput);
     sum = Scalar(0);
     if (big > Scalar(0)) {
@@ -152,6 +152,7 @@ bool QpCore<Scalar>::mostViolated(int& constraint, int& sign) {
   }
   if (m_ == 0) return constraint >= 0;
   rowsTimes(x_, row_value_);
+  row_values_current_ = true;
   for (int k = 0; k < m_; ++k) consider(n_ + k, row_value_[k], la_[k], ua_[k]);
   return constraint >= 0;
 }

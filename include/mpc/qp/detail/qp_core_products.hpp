@@ -172,9 +172,17 @@ void QpCore<Scalar>::rowMagnitudeAxpy(int k, Scalar weight, Scalar* out) const {
   for (int j = 0; j < row_end_[k]; ++j) out[j] += weight * std::abs(row[j * rows_.col_stride]);
 }
 
-// out = A v for all m rows, each over its non-zeros.
+// out = A v for all m rows: each row over its non-zeros when the rows are
+// contiguous, one matrix-vector product on the caller's storage when A is
+// column-major (a row is then strided; the product reads A's columns).
 template <typename Scalar>
 void QpCore<Scalar>::rowsTimes(const Scalar* v, Scalar* out) const {
+  if (m_ > 0 && rows_.row_stride == 1 && rows_.col_stride != 1) {
+    using View = Eigen::Map<const MatrixX, 0, Eigen::OuterStride<>>;
+    VectorMap(out, m_).noalias() =
+        View(rows_.data, m_, n_, Eigen::OuterStride<>(rows_.col_stride)) * ConstVectorMap(v, n_);
+    return;
+  }
   for (int k = 0; k < m_; ++k) out[k] = rowDot(k, v);
 }
 

@@ -39,11 +39,14 @@ void QpCore<Scalar>::setMultipliers() {
       first = block_of_[c];
     } else {
       const int k = c - n_;
-      height = row_height_[k];
+      height = Scalar(0);
       const Scalar* row = rows_.data + k * rows_.row_stride;
-      for (int j = 0; j < row_end_[k]; ++j) {
-        if (row[j * rows_.col_stride] == Scalar(0)) continue;
-        if (first >= 0 && (groups == 1 || group_[block_of_[j]] == first)) continue;  // joined
+      int j = 0;
+      for (; j < row_end_[k] && groups > 1; ++j) {
+        const Scalar a = std::abs(row[j * rows_.col_stride]);
+        if (a == Scalar(0)) continue;
+        height = std::max(height, a);
+        if (first >= 0 && group_[block_of_[j]] == first) continue;  // joined already
         const int b = root(block_of_[j]);
         if (first < 0) {
           first = b;
@@ -51,6 +54,13 @@ void QpCore<Scalar>::setMultipliers() {
           group_[b] = first = root(first);
           --groups;
         }
+      }
+      // All blocks are one group: the rest of the row only adds to ‖N‖∞
+      // (and names a first block if none was found yet).
+      for (; j < row_end_[k]; ++j) {
+        const Scalar a = std::abs(row[j * rows_.col_stride]);
+        height = std::max(height, a);
+        if (first < 0 && a > Scalar(0)) first = root(block_of_[j]);
       }
     }
     column_[i] = height;
@@ -76,7 +86,16 @@ void QpCore<Scalar>::setMultipliers() {
     const Scalar y = lambda_star_[i] * Scalar(ws_sign_[i]);
     if (c < n_) {
       bound_mult_[c] = y;
-      x_[c] = activeValue(c, ws_sign_[i]);
+      const Scalar held = activeValue(c, ws_sign_[i]);
+      const Scalar shift = held - x_[c];
+      x_[c] = held;
+      // A x follows the snapped entry (rounding of the order of a fresh product).
+      if (row_values_current_ && shift != Scalar(0)) {
+        for (int k = 0; k < m_; ++k) {
+          if (c < row_end_[k])
+            row_value_[k] += rows_.data[k * rows_.row_stride + c * rows_.col_stride] * shift;
+        }
+      }
     } else {
       row_mult_[c - n_] = y;
     }
@@ -126,7 +145,7 @@ Scalar QpCore<Scalar>::verify(bool may_refine) {
       if (measured > dual_tol * size[i]) size[i] += hessianMagnitude(i, x_) - candidate_[i];
       const Scalar allowance = dual_tol * size[i];
       if (!(measured <= worst * allowance)) worst = std::max(worst, ratio(measured, allowance));
-      residual = std::max(residual, measured);
+      if (!(measured <= residual)) residual = measured;  // NaN sticks
     }
     info_.dual_residual = residual;
     wrong_sign_ = -1;
@@ -170,7 +189,8 @@ Scalar QpCore<Scalar>::verify(bool may_refine) {
       if (active_[i] == 0 && x_[i] >= lb_[i] && x_[i] <= ub_[i]) continue;  // nothing to measure
       check(i, x_[i], lb_[i], ub_[i]);
     }
-    rowsTimes(x_, row_value_);
+    if (!row_values_current_) rowsTimes(x_, row_value_);
+    row_values_current_ = true;
     for (int k = 0; k < m_; ++k) check(n_ + k, row_value_[k], la_[k], ua_[k]);
     info_.primal_residual = violation;
     info_.tolerance_ratio = worst;
@@ -211,6 +231,7 @@ void QpCore<Scalar>::refine() {
   }
   multiplyByBlocks(rd, candidate_);
   for (int i = 0; i < n_; ++i) x_[i] -= candidate_[i];
+  row_values_current_ = false;
 }
 
 template <typename Scalar>

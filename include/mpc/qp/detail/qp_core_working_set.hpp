@@ -143,6 +143,7 @@ QpStatus QpCore<Scalar>::rebuild() {
 template <typename Scalar>
 void QpCore<Scalar>::primalFromMultipliers() {
   const int q = ldl_.size();
+  row_values_current_ = false;
   std::copy(x_unc_, x_unc_ + n_, x_);
   bool rows_need_product = false;
   for (int i = 0; i < q; ++i) {

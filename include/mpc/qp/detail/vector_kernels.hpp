@@ -6,6 +6,8 @@
 
 #include <Eigen/Core>
 
+#include <type_traits>
+
 namespace mpc::detail {
 
 template <typename Scalar>
@@ -43,6 +45,20 @@ bool allFiniteEntries(const Scalar* v, int n) {
   for (; j < n; ++j) sum[0] += v[j] - v[j];
   return (sum[0] + sum[1]) + (sum[2] + sum[3]) == Scalar(0);
 #endif
+}
+
+/// allFiniteEntries for any Eigen expression: a plain matrix by its storage,
+/// anything else as one sum of x − x (which Eigen vectorises, where
+/// allFinite() tests entry by entry).
+template <typename Derived>
+bool allFiniteSum(const Eigen::MatrixBase<Derived>& m) {
+  using Scalar = typename Derived::Scalar;
+  if constexpr (std::is_base_of_v<Eigen::PlainObjectBase<Derived>, Derived>) {
+    return allFiniteEntries(m.derived().data(), static_cast<int>(m.size()));
+  } else {
+    if (m.size() == 0) return true;
+    return (m - m).sum() == Scalar(0);
+  }
 }
 
 }  // namespace mpc::detail
