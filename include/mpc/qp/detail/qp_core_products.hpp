@@ -160,7 +160,7 @@ void QpCore<Scalar>::rowAxpy(int k, Scalar weight, Scalar* out) const {
   const Scalar* row = rows_.data + k * rows_.row_stride;
   const int end = row_end_[k];
   if (rows_.col_stride == 1) {
-    VectorMap(out, end) += weight * ConstVectorMap(row, end);
+    addScaled<false>(weight, row, end, out);
     return;
   }
   for (int j = 0; j < end; ++j) out[j] += weight * row[j * rows_.col_stride];
@@ -169,7 +169,12 @@ void QpCore<Scalar>::rowAxpy(int k, Scalar weight, Scalar* out) const {
 template <typename Scalar>
 void QpCore<Scalar>::rowMagnitudeAxpy(int k, Scalar weight, Scalar* out) const {
   const Scalar* row = rows_.data + k * rows_.row_stride;
-  for (int j = 0; j < row_end_[k]; ++j) out[j] += weight * std::abs(row[j * rows_.col_stride]);
+  const int end = row_end_[k];
+  if (rows_.col_stride == 1) {
+    addScaled<true>(weight, row, end, out);
+    return;
+  }
+  for (int j = 0; j < end; ++j) out[j] += weight * std::abs(row[j * rows_.col_stride]);
 }
 
 // out = A v for all m rows: each row over its non-zeros when the rows are

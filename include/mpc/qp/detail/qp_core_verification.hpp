@@ -56,12 +56,12 @@ void QpCore<Scalar>::setMultipliers() {
         }
       }
       // All blocks are one group: the rest of the row only adds to ‖N‖∞
-      // (and names a first block if none was found yet).
-      for (; j < row_end_[k]; ++j) {
-        const Scalar a = std::abs(row[j * rows_.col_stride]);
-        height = std::max(height, a);
-        if (first < 0 && a > Scalar(0)) first = root(block_of_[j]);
+      // (and names the first block if none was found yet: H has one block).
+      for (; first < 0 && j < row_end_[k]; ++j) {
+        if (row[j * rows_.col_stride] != Scalar(0)) first = root(block_of_[j]);
+        height = std::max(height, std::abs(row[j * rows_.col_stride]));
       }
+      for (; j < row_end_[k]; ++j) height = std::max(height, std::abs(row[j * rows_.col_stride]));
     }
     column_[i] = height;
     direction_[i] = Scalar(first);
@@ -134,18 +134,35 @@ Scalar QpCore<Scalar>::verify(bool may_refine) {
       rowMagnitudeAxpy(k, std::abs(row_mult_[k]), size);
     }
     // Stationarity entry by entry against its own terms' magnitude (the
-    // componentwise backward error); a wrong-signed multiplier against the
-    // entries its normal touches. The ratio is divided out only for an entry
-    // that can raise the worst so far (NaN included).
+    // componentwise backward error), and each bound's violation, or for a
+    // held side its distance to it; a wrong-signed multiplier against the
+    // entries its normal touches. A ratio is divided out only for an entry
+    // that can raise the worst so far (NaN included): the maximum is the same.
     const Scalar dual_tol = settings_.dual_tolerance;
+    const Scalar tol = settings_.primal_tolerance;
     Scalar worst = Scalar(0);
     Scalar residual = Scalar(0);
+    Scalar violation = Scalar(0);
+    auto check = [&](int c, Scalar value, Scalar lower, Scalar upper) {
+      const int held = active_[c];
+      Scalar excess = std::max({lower - value, value - upper, Scalar(0)});
+      if (held != 0) excess = std::abs(value - activeValue(c, held));
+      if (!(excess == Scalar(0))) {  // NaN continues too
+        violation = std::max(violation, excess);
+        // |N|ᵀ|x| ≥ |Nᵀx|: what cannot raise the worst even against the
+        // smaller allowance is not measured exactly.
+        if (excess <= worst * (tol * (normalNorm(c) + std::abs(value)))) return;
+        worst = std::max(worst, ratio(excess, tol * (normalNorm(c) + normalMagnitude(c, x_))));
+      }
+    };
+    const Scalar* x = x_;
     for (int i = 0; i < n_; ++i) {
       const Scalar measured = std::abs(r[i]);
-      if (measured > dual_tol * size[i]) size[i] += hessianMagnitude(i, x_) - candidate_[i];
+      if (measured > dual_tol * size[i]) size[i] += hessianMagnitude(i, x) - candidate_[i];
       const Scalar allowance = dual_tol * size[i];
       if (!(measured <= worst * allowance)) worst = std::max(worst, ratio(measured, allowance));
       if (!(measured <= residual)) residual = measured;  // NaN sticks
+      if (active_[i] != 0 || !(x[i] >= lb_[i] && x[i] <= ub_[i])) check(i, x[i], lb_[i], ub_[i]);
     }
     info_.dual_residual = residual;
     wrong_sign_ = -1;
@@ -170,25 +187,6 @@ Scalar QpCore<Scalar>::verify(bool may_refine) {
       }
     }
     worst = std::max(worst, worst_sign);
-    // Primal: violation, or for a held side the distance to it.
-    const Scalar tol = settings_.primal_tolerance;
-    Scalar violation = Scalar(0);
-    auto check = [&](int c, Scalar value, Scalar lower, Scalar upper) {
-      const int held = active_[c];
-      Scalar excess = std::max({lower - value, value - upper, Scalar(0)});
-      if (held != 0) excess = std::abs(value - activeValue(c, held));
-      if (!(excess == Scalar(0))) {  // NaN continues too
-        violation = std::max(violation, excess);
-        // |N|ᵀ|x| ≥ |Nᵀx|: what cannot raise the worst even against the
-        // smaller allowance is not measured exactly.
-        if (excess <= worst * (tol * (normalNorm(c) + std::abs(value)))) return;
-        worst = std::max(worst, ratio(excess, tol * (normalNorm(c) + normalMagnitude(c, x_))));
-      }
-    };
-    for (int i = 0; i < n_; ++i) {
-      if (active_[i] == 0 && x_[i] >= lb_[i] && x_[i] <= ub_[i]) continue;  // nothing to measure
-      check(i, x_[i], lb_[i], ub_[i]);
-    }
     if (!row_values_current_) rowsTimes(x_, row_value_);
     row_values_current_ = true;
     for (int k = 0; k < m_; ++k) check(n_ + k, row_value_[k], la_[k], ua_[k]);

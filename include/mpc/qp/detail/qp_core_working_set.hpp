@@ -155,10 +155,9 @@ void QpCore<Scalar>::primalFromMultipliers() {
       const Scalar* column = inverseColumn(position_[c]);
       for (int p = start; p < block_end_[b]; ++p) x_[order_[p]] -= weight * column[p - start];
     } else if (directions_ != nullptr) {
-      VectorMap(x_, n_) -= weight * ConstVectorMap(directions_ + (c - n_) * direction_stride_, n_);
+      addScaled<false>(-weight, directions_ + (c - n_) * direction_stride_, n_, x_);
     } else if (c - n_ < cached_ && have_direction_[c - n_]) {
-      VectorMap(x_, n_) -=
-          weight * ConstVectorMap(directions_cache_ + static_cast<long>(c - n_) * n_, n_);
+      addScaled<false>(-weight, directions_cache_ + static_cast<long>(c - n_) * n_, n_, x_);
     } else {
       if (!rows_need_product) std::fill(scratch_a_, scratch_a_ + n_, Scalar(0));
       rows_need_product = true;

@@ -3,6 +3,8 @@
 // and x₀ = −H⁻¹f then multiplies one block by three vectors.
 #pragma once
 
+#include <mpc/qp/detail/vector_kernels.hpp>
+
 #include <Eigen/Core>
 
 namespace mpc::detail {
@@ -48,7 +50,7 @@ Eigen::Index sharedPanels(const Scalar* block, Eigen::Index stride, Eigen::Index
       for (int r = 0; r < Count; ++r) {
         const Scalar g = rhs[r][j];
 #pragma GCC unroll 8
-        for (int i = 0; i < Rows; ++i) sum[r][i] += b[i] * g;
+        for (int i = 0; i < Rows; ++i) sum[r][i] = mulAdd(b[i], g, sum[r][i]);
       }
     }
 #pragma GCC unroll 3
@@ -90,7 +92,11 @@ void sharedBlockProduct(const Scalar* block, Eigen::Index stride, Eigen::Index s
   for (; p < size; ++p) {
     Scalar sum[Count] = {};
     for (Eigen::Index j = 0; j < cols; ++j) {
+#ifdef EIGEN_VECTORIZE
       for (int r = 0; r < Count; ++r) sum[r] += block[j * stride + p] * rhs[r][j];
+#else
+      for (int r = 0; r < Count; ++r) sum[r] = mulAdd(block[j * stride + p], rhs[r][j], sum[r]);
+#endif
     }
     for (int r = 0; r < Count; ++r) out[r][p] = sum[r];
   }

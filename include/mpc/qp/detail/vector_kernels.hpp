@@ -1,14 +1,48 @@
-// Dot products and finiteness tests over contiguous scalars. With SIMD,
-// Eigen's reductions; without (a Cortex-M's FPU), loops unrolled by four with
-// four partial sums, which spend about half the instructions of Eigen's scalar
+// Dot products, scaled additions and finiteness tests over contiguous
+// scalars. With SIMD, Eigen's reductions; without (a Cortex-M's FPU), loops
+// unrolled by four with four partial sums and fused multiply-adds where the
+// target has them, which spend about half the instructions of Eigen's scalar
 // reductions there.
 #pragma once
 
 #include <Eigen/Core>
 
+#include <cmath>
 #include <type_traits>
 
 namespace mpc::detail {
+
+/// Whether the kernels' scalar paths fuse a·b + c into one rounding: where
+/// the target has a fast fused multiply-add for Scalar (a Cortex-M4F's
+/// VFMA.F32), or when MPC_FUSED_MULTIPLY_ADD asks for it (a host build that
+/// must compute the same bits as such a target: examples/mcu/host).
+template <typename Scalar>
+constexpr bool fusedKernels() {
+#if defined(MPC_FUSED_MULTIPLY_ADD)
+  return true;
+#else
+  if constexpr (std::is_same_v<Scalar, float>) {
+#if defined(__FP_FAST_FMAF)
+    return true;
+#endif
+  } else if constexpr (std::is_same_v<Scalar, double>) {
+#if defined(__FP_FAST_FMA)
+    return true;
+#endif
+  }
+  return false;
+#endif
+}
+
+/// a·b + c for the kernels' scalar paths (fusedKernels()).
+template <typename Scalar>
+Scalar mulAdd(Scalar a, Scalar b, Scalar c) {
+  if constexpr (fusedKernels<Scalar>()) {
+    return std::fma(a, b, c);
+  } else {
+    return a * b + c;
+  }
+}
 
 template <typename Scalar>
 Scalar dotProduct(const Scalar* a, const Scalar* b, int n) {
@@ -20,10 +54,27 @@ Scalar dotProduct(const Scalar* a, const Scalar* b, int n) {
   int j = 0;
   for (; j + 4 <= n; j += 4) {
 #pragma GCC unroll 4
-    for (int i = 0; i < 4; ++i) sum[i] += a[j + i] * b[j + i];
+    for (int i = 0; i < 4; ++i) sum[i] = mulAdd(a[j + i], b[j + i], sum[i]);
   }
-  for (; j < n; ++j) sum[0] += a[j] * b[j];
+  for (; j < n; ++j) sum[0] = mulAdd(a[j], b[j], sum[0]);
   return (sum[0] + sum[1]) + (sum[2] + sum[3]);
+#endif
+}
+
+/// out += weight·a (absolute: out += weight·|a|), entry by entry.
+template <bool Absolute, typename Scalar>
+void addScaled(Scalar weight, const Scalar* a, int n, Scalar* out) {
+#ifdef EIGEN_VECTORIZE
+  for (int j = 0; j < n; ++j) out[j] += weight * (Absolute ? std::abs(a[j]) : a[j]);
+#else
+  int j = 0;
+  for (; j + 4 <= n; j += 4) {
+#pragma GCC unroll 4
+    for (int i = 0; i < 4; ++i) {
+      out[j + i] = mulAdd(weight, Absolute ? std::abs(a[j + i]) : a[j + i], out[j + i]);
+    }
+  }
+  for (; j < n; ++j) out[j] = mulAdd(weight, Absolute ? std::abs(a[j]) : a[j], out[j]);
 #endif
 }
 
