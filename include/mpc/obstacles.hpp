@@ -50,7 +50,7 @@ Scalar scaledNorm(const Eigen::Matrix<Scalar, Rows, 1>& v) {
 }
 
 template <typename Derived>
-typename Derived::Scalar safeNorm(const Eigen::MatrixBase<Derived>& v) {
+inline typename Derived::Scalar safeNorm(const Eigen::MatrixBase<Derived>& v) {
   using Scalar = typename Derived::Scalar;
   const Scalar squared = v.squaredNorm();
   if (squared < std::numeric_limits<Scalar>::max() / Scalar(4) &&

@@ -174,7 +174,7 @@ class Planner {
   template <typename DerivedRef>
   bool loadReference(const Eigen::MatrixBase<DerivedRef>& reference);
   void linearisationPoints(const StateVector& x0);
-  Position<Scalar> centreAt(int obstacle, int sample) const;
+  inline Position<Scalar> centreAt(int obstacle, int sample) const;
   Scalar surfaceTolerance(int obstacle) const;
   Scalar rowRadius(int obstacle, Scalar chord) const;
   template <typename Positions>

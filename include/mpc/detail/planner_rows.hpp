@@ -34,10 +34,13 @@ template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 void Planner<N, Scalar, MaxObstacles, MaxRows>::linearisationPoints(const StateVector& x0) {
   const Scalar h = config_.sampling_time;
   for (int i = 1; i <= N; ++i) {
+    const int stages = elapsed_stages_ + i;
     if (!has_plan_) {
       points_.col(i - 1) = x0.template head<3>() + Scalar(i) * h * x0.template tail<3>();
+    } else if (stages <= N && !(elapsed_fraction_ > Scalar(0))) {
+      points_.col(i - 1) = plan_states_.col(stages - 1).template head<3>();  // a sample of it
     } else {
-      points_.col(i - 1) = planAt(elapsed_stages_ + i, elapsed_fraction_).template head<3>();
+      points_.col(i - 1) = planAt(stages, elapsed_fraction_).template head<3>();
     }
   }
 }
@@ -195,11 +198,16 @@ void Planner<N, Scalar, MaxObstacles, MaxRows>::collectRows(const StateVector& x
         continue;
       }
       const auto& ob = obstacles_[static_cast<std::size_t>(o)];
-      const Scalar distance = detail::safeNorm(point - centreAt(o, i));
-      if (!(distance < ob.radius + deviation_ + reach[static_cast<std::size_t>(o)] / Scalar(2) +
-                           config_.activation_margin)) {
-        continue;  // beyond R + margin for any chord (R ≤ r + deviation + chord/2)
-      }
+      const Position<Scalar> offset = point - centreAt(o, i);
+      const Scalar limit = ob.radius + deviation_ + reach[static_cast<std::size_t>(o)] / Scalar(2) +
+                           config_.activation_margin;
+      // Beyond R + margin for any chord (R ≤ r + deviation + chord/2): by the
+      // squares first, with room for their rounding (and only while the
+      // limit's square is finite), exactly otherwise.
+      const Scalar far = Scalar(1.001) * limit * limit;
+      if (far < std::numeric_limits<Scalar>::infinity() && offset.squaredNorm() > far) continue;
+      const Scalar distance = detail::safeNorm(offset);
+      if (!(distance < limit)) continue;
       const Scalar radius = rowRadius(o, neighbourChord(o, i, position));
       if (distance >= radius + config_.activation_margin) continue;
       if (addRow(o, i, point, radius, x0)) has_row[static_cast<std::size_t>(o)] = true;
