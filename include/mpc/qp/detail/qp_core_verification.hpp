@@ -28,9 +28,10 @@ void QpCore<Scalar>::setMultipliers() {
     return b;
   };
   for (int b = 0; b < blocks; ++b) group_[b] = b;
-  int groups = blocks;
   // Per member: ‖N‖∞ in column_, the first block it touches in direction_
-  // (−1: none), its blocks joined into one group (until all are one).
+  // (−1: none), its blocks joined into one group. A row touches a block when
+  // one of the block's variables has a non-zero entry: for the MPC's rows the
+  // first variable of each axis already does.
   for (int i = 0; i < q; ++i) {
     const int c = ws_constraint_[i];
     int first = -1;
@@ -39,29 +40,26 @@ void QpCore<Scalar>::setMultipliers() {
       first = block_of_[c];
     } else {
       const int k = c - n_;
-      height = Scalar(0);
       const Scalar* row = rows_.data + k * rows_.row_stride;
-      int j = 0;
-      for (; j < row_end_[k] && groups > 1; ++j) {
-        const Scalar a = std::abs(row[j * rows_.col_stride]);
-        if (a == Scalar(0)) continue;
-        height = std::max(height, a);
-        if (first >= 0 && group_[block_of_[j]] == first) continue;  // joined already
-        const int b = root(block_of_[j]);
+      const Eigen::Index stride = rows_.col_stride;
+      const int end = row_end_[k];
+      height = stride == 1 ? largestMagnitude(row, end) : Scalar(0);
+      for (int j = 0; stride != 1 && j < end; ++j)
+        height = std::max(height, std::abs(row[j * stride]));
+      for (int b = 0; b < blocks && height > Scalar(0); ++b) {
+        bool touched = false;
+        for (int p = blockStart(b); p < block_end_[b] && !touched; ++p) {
+          const int j = order_[p];
+          touched = j < end && row[j * stride] != Scalar(0);
+        }
+        if (!touched) continue;
+        const int joined = root(b);
         if (first < 0) {
-          first = b;
-        } else if (b != root(first)) {
-          group_[b] = first = root(first);
-          --groups;
+          first = joined;
+        } else if (joined != root(first)) {
+          group_[joined] = first = root(first);
         }
       }
-      // All blocks are one group: the rest of the row only adds to ‖N‖∞
-      // (and names the first block if none was found yet: H has one block).
-      for (; first < 0 && j < row_end_[k]; ++j) {
-        if (row[j * rows_.col_stride] != Scalar(0)) first = root(block_of_[j]);
-        height = std::max(height, std::abs(row[j * rows_.col_stride]));
-      }
-      for (; j < row_end_[k]; ++j) height = std::max(height, std::abs(row[j * rows_.col_stride]));
     }
     column_[i] = height;
     direction_[i] = Scalar(first);
