@@ -370,7 +370,9 @@ void Planner<N, Scalar, MaxObstacles, MaxRows>::finishStep(const StateVector& x0
   if (!plan_clearance_) rollOut(x0, inputs_);
   // A finite state so large that the roll-out overflows (step() refuses
   // those whose free motion does): publish it held, never an infinite plan.
-  if (!detail::allFiniteSum(result_.predicted_states)) {
+  // An overflow persists to the last state (p + hv + ½h²u and v + hu keep
+  // ±inf or NaN once they hold it), so the last one tells.
+  if (!detail::allFiniteSum(result_.predicted_states.col(N - 1))) {
     plan_clearance_.reset();
     for (int i = 0; i < N; ++i) result_.predicted_states.col(i) = x0;
   }

@@ -177,6 +177,7 @@ class QpCore {
   Eigen::Index direction_stride_ = 0;
   int candidate_of_ = -1;            ///< constraint whose H⁻¹N is in candidate_, −1: none
   bool row_values_current_ = false;  ///< row_value_ holds A x for the current x
+  bool bounds_inside_ = false;       ///< x, as priced, is within every bound not held
   int iteration_limit_ = 0;
   int rebuild_limit_ = 0;
   int updates_since_rebuild_ = 0;

@@ -147,8 +147,11 @@ bool QpCore<Scalar>::mostViolated(int& constraint, int& sign) {
   };
   // A bound can be violated only where x is outside [lb, ub]: one
   // predictable test rules out most variables.
+  bounds_inside_ = true;
   for (int i = 0; i < n_; ++i) {
-    if (!(x_[i] >= lb_[i] && x_[i] <= ub_[i])) consider(i, x_[i], lb_[i], ub_[i]);
+    if (x_[i] >= lb_[i] && x_[i] <= ub_[i]) continue;
+    if (active_[i] == 0) bounds_inside_ = false;
+    consider(i, x_[i], lb_[i], ub_[i]);
   }
   if (m_ == 0) return constraint >= 0;
   rowsTimes(x_, row_value_);

@@ -160,6 +160,11 @@ Scalar QpCore<Scalar>::verify(bool may_refine) {
       const Scalar allowance = dual_tol * size[i];
       if (!(measured <= worst * allowance)) worst = std::max(worst, ratio(measured, allowance));
       if (!(measured <= residual)) residual = measured;  // NaN sticks
+    }
+    // Bounds: nothing to measure when pricing found x within every bound
+    // not held (x has not moved since) and the held ones sit exactly on
+    // their sides (setMultipliers).
+    for (int i = 0; i < n_ && !bounds_inside_; ++i) {
       if (active_[i] != 0 || !(x[i] >= lb_[i] && x[i] <= ub_[i])) check(i, x[i], lb_[i], ub_[i]);
     }
     info_.dual_residual = residual;
@@ -228,6 +233,7 @@ void QpCore<Scalar>::refine() {
   multiplyByBlocks(rd, candidate_);
   for (int i = 0; i < n_; ++i) x_[i] -= candidate_[i];
   row_values_current_ = false;
+  bounds_inside_ = false;
 }
 
 template <typename Scalar>
@@ -244,7 +250,7 @@ QpStatus QpCore<Scalar>::finish(QpStatus status) {
     if (isEquality(c)) active_[c] = static_cast<signed char>(QpSide::Upper);  // as documented
   }
   const bool finite_answer = allFiniteEntries(x_, n_) && allFiniteEntries(bound_mult_, n_) &&
-                             allFiniteEntries(row_mult_, max_m_);
+                             allFiniteEntries(row_mult_, m_);  // zero beyond m
   // Overflow (data near the floating-point range) leaves no trustworthy
   // answer: report it as bad input rather than let inf or NaN out.
   if (!finite_answer || !std::isfinite(info_.objective) || !std::isfinite(info_.primal_residual) ||

@@ -144,6 +144,7 @@ template <typename Scalar>
 void QpCore<Scalar>::primalFromMultipliers() {
   const int q = ldl_.size();
   row_values_current_ = false;
+  bounds_inside_ = false;
   std::copy(x_unc_, x_unc_ + n_, x_);
   bool rows_need_product = false;
   for (int i = 0; i < q; ++i) {
