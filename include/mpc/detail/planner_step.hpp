@@ -216,21 +216,31 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::step(
 }
 
 // Element-wise copy: compiles for any shape (3×N, 3N×1, fixed or dynamic);
-// the shape is checked at run time.
+// the shape is checked at run time. Finite when Σ (y − y) is 0 (see
+// allFiniteEntries), summed during the copy.
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 template <typename DerivedRef>
 bool Planner<N, Scalar, MaxObstacles, MaxRows>::loadReference(
     const Eigen::MatrixBase<DerivedRef>& ref) {
+  Scalar check = Scalar(0);
   if (ref.rows() == position_size && ref.cols() == N) {
     for (int j = 0; j < N; ++j) {
-      for (int a = 0; a < position_size; ++a) reference_(position_size * j + a) = ref(a, j);
+      for (int a = 0; a < position_size; ++a) {
+        const Scalar y = ref(a, j);
+        reference_(position_size * j + a) = y;
+        check += y - y;
+      }
     }
   } else if (ref.rows() == position_size * N && ref.cols() == 1) {
-    for (int i = 0; i < position_size * N; ++i) reference_(i) = ref(i, 0);
+    for (int i = 0; i < position_size * N; ++i) {
+      const Scalar y = ref(i, 0);
+      reference_(i) = y;
+      check += y - y;
+    }
   } else {
     return false;
   }
-  return detail::allFiniteSum(reference_);
+  return check == Scalar(0);
 }
 
 // f = F_x x̄₀ + F_r Y_d + F_u u_prev (eq. 11 differentiated; see cost.hpp).
@@ -246,6 +256,7 @@ bool Planner<N, Scalar, MaxObstacles, MaxRows>::fillGradient(const StateVector& 
     gradient_.head(num_inputs).noalias() += full_->from_previous_input * previous_input_;
   } else {
     const Scalar h = config_.sampling_time;
+    Scalar check = Scalar(0);  // Σ (f − f): 0 when finite (see allFiniteEntries)
     for (int a = 0; a < input_size; ++a) {
       const Scalar weight = Scalar(2) * config_.tracking_weight(a) * h * h;
       Scalar moment = Scalar(0);  // G_{j+1}
@@ -255,10 +266,17 @@ bool Planner<N, Scalar, MaxObstacles, MaxRows>::fillGradient(const StateVector& 
             x0(a) + Scalar(j + 1) * h * x0(3 + a) - reference_(position_size * j + a);
         moment += total + Scalar(0.5) * error;
         total += error;
-        gradient_(input_size * j + a) = weight * moment;
+        const Scalar f = weight * moment;
+        gradient_(input_size * j + a) = f;
+        check += f - f;
       }
-      gradient_(a) -= Scalar(2) * config_.input_change_weight(a) * previous_input_(a);
+      const Scalar first =
+          gradient_(a) - Scalar(2) * config_.input_change_weight(a) * previous_input_(a);
+      gradient_(a) = first;
+      check += first - first;
     }
+    gradient_(slack) = Scalar(0);
+    return check == Scalar(0);
   }
   gradient_(slack) = Scalar(0);
   return detail::allFiniteSum(gradient_);

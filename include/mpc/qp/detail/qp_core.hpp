@@ -99,6 +99,7 @@ class QpCore {
 
   // ---- products
   void multiplyByBlocks(const Scalar* v, Scalar* out, bool inverse = true);
+  void multiplyInPlace(const Scalar* v, Scalar* out, bool inverse);
   void multiplyByHessian(const Scalar* x, Scalar* hx);
   Scalar hessianMagnitude(int i, const Scalar* x) const;  // (|H||x|)_i
   Scalar rowDot(int k, const Scalar* v) const;

@@ -37,6 +37,10 @@ void QpCore<Scalar>::multiplyByBlocks(const Scalar* v, Scalar* out, bool inverse
     }
     return;
   }
+  if (state_.block_step > 0) {
+    multiplyInPlace(v, out, inverse);
+    return;
+  }
   for (int p = 0; p < n_; ++p) gathered_[p] = v[order_[p]];
   for (int b = 0; b < state_.num_blocks; ++b) {
     if (has_earlier_twin_[b]) continue;  // done with the first of its group
@@ -72,6 +76,48 @@ void QpCore<Scalar>::multiplyByBlocks(const Scalar* v, Scalar* out, bool inverse
     }
   }
   for (int p = 0; p < n_; ++p) out[order_[p]] = product_[p];
+}
+
+// multiplyByBlocks when every block's variables are block_step apart (the
+// MPC's x, y and z inputs interleaved stage by stage): each block reads v and
+// writes out where they are, with no gathering into block order.
+template <typename Scalar>
+void QpCore<Scalar>::multiplyInPlace(const Scalar* v, Scalar* out, bool inverse) {
+  const Eigen::Index step = state_.block_step;
+  for (int b = 0; b < state_.num_blocks; ++b) {
+    if (has_earlier_twin_[b]) continue;  // done with the first of its group
+    const int start = blockStart(b);
+    const int size = block_end_[b] - start;
+    const Scalar* shared = inverse ? hinv_ + inverse_block_[b] : hessian_ + hessian_block_[b];
+    if (size == 1) {
+      for (int member = b; member >= 0; member = next_twin_[member]) {
+        const int j = order_[blockStart(member)];
+        out[j] = shared[0] * v[j];
+      }
+      continue;
+    }
+    for (int member = b; member >= 0;) {
+      const Scalar* rhs[3];
+      Scalar* result[3];
+      int count = 0;
+      int used = 0;
+      for (; member >= 0 && count < 3; member = next_twin_[member], ++count) {
+        const int first = order_[blockStart(member)];
+        rhs[count] = v + first;
+        result[count] = out + first;
+        int length = size;  // trailing zeros of this block's part of v
+        while (length > used && v[first + (length - 1) * step] == Scalar(0)) --length;
+        used = std::max(used, length);
+      }
+      if (count == 1) {
+        sharedBlockProduct<1>(shared, size, size, used, rhs, result, step);
+      } else if (count == 2) {
+        sharedBlockProduct<2>(shared, size, size, used, rhs, result, step);
+      } else {
+        sharedBlockProduct<3>(shared, size, size, used, rhs, result, step);
+      }
+    }
+  }
 }
 
 template <typename Scalar>

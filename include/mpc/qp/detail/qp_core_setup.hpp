@@ -44,6 +44,18 @@ QpSetupStatus QpCore<Scalar>::setHessian(const Eigen::MatrixBase<DerivedH>& hess
   const auto h = [&given](int i, int j) { return i >= j ? given.coeff(i, j) : given.coeff(j, i); };
   findBlocks(h);
   findTwins(h);
+  // Whether every block of more than one variable is an arithmetic
+  // progression of one common step (QpState::block_step).
+  int step = 0;
+  bool regular = true;
+  for (int b = 0; b < state_.num_blocks && regular; ++b) {
+    for (int p = blockStart(b) + 1; p < block_end_[b] && regular; ++p) {
+      const int gap = order_[p] - order_[p - 1];
+      if (step == 0) step = gap;
+      regular = gap > 0 && gap == step;
+    }
+  }
+  state_.block_step = regular ? step : 0;
   long dense = 0;
   for (int b = 0; b < state_.num_blocks; ++b) {
     const int size = block_end_[b] - blockStart(b);

@@ -114,6 +114,10 @@ struct QpState {
   Scalar ldl_pending = Scalar(0);
   bool hessian_ready = false;
   bool hessian_in_blocks = false;  ///< H stored as dense distinct blocks, not packed
+  /// s > 0 when the variables of every block of more than one are s apart
+  /// (block b: v₀, v₀ + s, v₀ + 2s, …): its products then read and write
+  /// the caller's vectors in place. 0: they are gathered.
+  int block_step = 0;
   bool warm_pending = false;
   QpInfo<Scalar> info;
 };

@@ -16,7 +16,7 @@ namespace mpc::detail {
 template <int Rows, int Count, typename Scalar>
 Eigen::Index sharedPanels(const Scalar* block, Eigen::Index stride, Eigen::Index size,
                           Eigen::Index cols, Eigen::Index first_row, const Scalar* const* rhs,
-                          Scalar* const* out) {
+                          Scalar* const* out, Eigen::Index step) {
   using Panel = Eigen::Matrix<Scalar, Rows, 1>;
   Eigen::Index p = first_row;
   for (; p + Rows <= size; p += Rows) {
@@ -24,9 +24,12 @@ Eigen::Index sharedPanels(const Scalar* block, Eigen::Index stride, Eigen::Index
     for (int r = 0; r < Count; ++r) sum[r].setZero();
     for (Eigen::Index j = 0; j < cols; ++j) {
       const Panel column = Eigen::Map<const Panel>(block + j * stride + p);
-      for (int r = 0; r < Count; ++r) sum[r] += column * rhs[r][j];
+      for (int r = 0; r < Count; ++r) sum[r] += column * rhs[r][j * step];
     }
-    for (int r = 0; r < Count; ++r) Eigen::Map<Panel>(out[r] + p) = sum[r];
+    for (int r = 0; r < Count; ++r) {
+      Eigen::Map<Panel, 0, Eigen::InnerStride<>>(out[r] + p * step, Eigen::InnerStride<>(step)) =
+          sum[r];
+    }
   }
   return p;
 }
@@ -37,7 +40,7 @@ Eigen::Index sharedPanels(const Scalar* block, Eigen::Index stride, Eigen::Index
 template <int Rows, int Count, typename Scalar>
 Eigen::Index sharedPanels(const Scalar* block, Eigen::Index stride, Eigen::Index size,
                           Eigen::Index cols, Eigen::Index first_row, const Scalar* const* rhs,
-                          Scalar* const* out) {
+                          Scalar* const* out, Eigen::Index step) {
   Eigen::Index p = first_row;
   for (; p + Rows <= size; p += Rows) {
     Scalar sum[Count][Rows] = {};
@@ -48,7 +51,7 @@ Eigen::Index sharedPanels(const Scalar* block, Eigen::Index stride, Eigen::Index
       for (int i = 0; i < Rows; ++i) b[i] = column[i];
 #pragma GCC unroll 3
       for (int r = 0; r < Count; ++r) {
-        const Scalar g = rhs[r][j];
+        const Scalar g = rhs[r][j * step];
 #pragma GCC unroll 8
         for (int i = 0; i < Rows; ++i) sum[r][i] = mulAdd(b[i], g, sum[r][i]);
       }
@@ -56,49 +59,57 @@ Eigen::Index sharedPanels(const Scalar* block, Eigen::Index stride, Eigen::Index
 #pragma GCC unroll 3
     for (int r = 0; r < Count; ++r) {
 #pragma GCC unroll 8
-      for (int i = 0; i < Rows; ++i) out[r][p + i] = sum[r][i];
+      for (int i = 0; i < Rows; ++i) out[r][(p + i) * step] = sum[r][i];
     }
   }
   return p;
 }
 #endif
 
-/// out[r][0 … size) = B · rhs[r][0 … size) for r < Count (1 to 3), B the
-/// size×size block at `block` with column stride `stride`, when rhs[r][j] = 0
-/// for j ≥ cols (only B's first `cols` columns are read). No aliasing.
+/// out[r][i·step] = Σ_j B(i, j) · rhs[r][j·step] for i < size, r < Count (1
+/// to 3): B the size×size block at `block` with column stride `stride`, each
+/// vector's entries `step` apart (1: contiguous; the MPC's x, y and z inputs
+/// interleaved: 3), rhs[r][j·step] = 0 for j ≥ cols (only B's first `cols`
+/// columns are read). No aliasing.
 template <int Count, typename Scalar>
 void sharedBlockProduct(const Scalar* block, Eigen::Index stride, Eigen::Index size,
-                        Eigen::Index cols, const Scalar* const* rhs, Scalar* const* out) {
+                        Eigen::Index cols, const Scalar* const* rhs, Scalar* const* out,
+                        Eigen::Index step = 1) {
 #ifdef EIGEN_VECTORIZE
   if constexpr (Count == 1) {
     using BlockView = Eigen::Map<const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>, 0,
                                  Eigen::OuterStride<>>;
-    Eigen::Map<Eigen::Matrix<Scalar, Eigen::Dynamic, 1>> result(out[0], size);
+    using Strided = Eigen::InnerStride<>;
+    Eigen::Map<Eigen::Matrix<Scalar, Eigen::Dynamic, 1>, 0, Strided> result(out[0], size,
+                                                                            Strided(step));
     if (cols == 0) {
       result.setZero();  // Eigen is not given empty products (see the tests' UBSan note)
     } else {
       result.noalias() = BlockView(block, size, cols, Eigen::OuterStride<>(stride)) *
-                         Eigen::Map<const Eigen::Matrix<Scalar, Eigen::Dynamic, 1>>(rhs[0], cols);
+                         Eigen::Map<const Eigen::Matrix<Scalar, Eigen::Dynamic, 1>, 0, Strided>(
+                             rhs[0], cols, Strided(step));
     }
     return;
   }
-  Eigen::Index p = sharedPanels<32, Count>(block, stride, size, cols, 0, rhs, out);
-  p = sharedPanels<8, Count>(block, stride, size, cols, p, rhs, out);
+  Eigen::Index p = sharedPanels<32, Count>(block, stride, size, cols, 0, rhs, out, step);
+  p = sharedPanels<8, Count>(block, stride, size, cols, p, rhs, out, step);
 #else
   Eigen::Index p =
-      sharedPanels<(Count == 3 ? 4 : 8), Count>(block, stride, size, cols, 0, rhs, out);
-  p = sharedPanels<2, Count>(block, stride, size, cols, p, rhs, out);
+      sharedPanels<(Count == 3 ? 4 : 8), Count>(block, stride, size, cols, 0, rhs, out, step);
+  p = sharedPanels<2, Count>(block, stride, size, cols, p, rhs, out, step);
 #endif
   for (; p < size; ++p) {
     Scalar sum[Count] = {};
     for (Eigen::Index j = 0; j < cols; ++j) {
 #ifdef EIGEN_VECTORIZE
-      for (int r = 0; r < Count; ++r) sum[r] += block[j * stride + p] * rhs[r][j];
+      for (int r = 0; r < Count; ++r) sum[r] += block[j * stride + p] * rhs[r][j * step];
 #else
-      for (int r = 0; r < Count; ++r) sum[r] = mulAdd(block[j * stride + p], rhs[r][j], sum[r]);
+      for (int r = 0; r < Count; ++r) {
+        sum[r] = mulAdd(block[j * stride + p], rhs[r][j * step], sum[r]);
+      }
 #endif
     }
-    for (int r = 0; r < Count; ++r) out[r][p] = sum[r];
+    for (int r = 0; r < Count; ++r) out[r][p * step] = sum[r];
   }
 }
 
