@@ -274,12 +274,19 @@ Scalar Planner<N, Scalar, MaxObstacles, MaxRows>::clearance(const StateVector& x
       from = to;
     }
   }
+  // With continuous clearance each step's quick bound (the nearer sample less
+  // its slack) is at most its exact bound: the step with the smallest quick
+  // bound is measured exactly first, and then only steps whose quick bound
+  // falls below the least so far (NaN counts as −∞ throughout).
+  constexpr Scalar lowest = -std::numeric_limits<Scalar>::infinity();
   Scalar least = std::numeric_limits<Scalar>::infinity();
+  std::array<Scalar, static_cast<std::size_t>(N)> quick{};
   for (int o = 0; o < num_obstacles_; ++o) {
     const auto& ob = obstacles_[static_cast<std::size_t>(o)];
     const Scalar drift =
         detail::safeNorm(Position<Scalar>(config_.sampling_time * ob.velocity)) / Scalar(2);
     Scalar from_distance = detail::safeNorm(x0.template head<3>() - centreAt(o, 0));
+    int nearest = 0;
     for (int i = 1; i <= N; ++i) {
       const Scalar to_distance =
           detail::safeNorm(result_.predicted_states.col(i - 1).template head<3>() - centreAt(o, i));
@@ -287,11 +294,25 @@ Scalar Planner<N, Scalar, MaxObstacles, MaxRows>::clearance(const StateVector& x
       if (config_.continuous_clearance) {
         d = std::min(from_distance, to_distance) - slack[static_cast<std::size_t>(i - 1)] - drift -
             ob.radius;
-        if (!(d >= least)) d = segmentClearance(o, i, x0);  // else no lower than least
       }
-      if (d != d) d = -std::numeric_limits<Scalar>::infinity();
-      least = std::min(least, d);
+      if (d != d) d = lowest;
+      quick[static_cast<std::size_t>(i - 1)] = d;
+      if (nearest == 0 || d < quick[static_cast<std::size_t>(nearest - 1)]) nearest = i;
       from_distance = to_distance;
+    }
+    if (!config_.continuous_clearance) {  // the samples' distances are exact
+      for (int i = 1; i <= N; ++i) least = std::min(least, quick[static_cast<std::size_t>(i - 1)]);
+      continue;
+    }
+    const auto exact = [&](int i) {
+      const Scalar d = segmentClearance(o, i, x0);
+      return d == d ? d : lowest;
+    };
+    least = std::min(least, exact(nearest));
+    for (int i = 1; i <= N; ++i) {
+      if (i != nearest && quick[static_cast<std::size_t>(i - 1)] < least) {
+        least = std::min(least, exact(i));
+      }
     }
   }
   return least;
