@@ -94,8 +94,14 @@ void sharedBlockProduct(const Scalar* block, Eigen::Index stride, Eigen::Index s
   Eigen::Index p = sharedPanels<32, Count>(block, stride, size, cols, 0, rhs, out, step);
   p = sharedPanels<8, Count>(block, stride, size, cols, p, rhs, out, step);
 #else
-  Eigen::Index p =
-      sharedPanels<(Count == 3 ? 4 : 8), Count>(block, stride, size, cols, 0, rhs, out, step);
+  // Three vectors: panels of five rows (15 sums) when they tile the block,
+  // else of four; fewer vectors: eight.
+  Eigen::Index p = 0;
+  if (Count == 3 && size % 5 == 0) {
+    p = sharedPanels<5, Count>(block, stride, size, cols, 0, rhs, out, step);
+  } else {
+    p = sharedPanels<(Count == 3 ? 4 : 8), Count>(block, stride, size, cols, 0, rhs, out, step);
+  }
   p = sharedPanels<2, Count>(block, stride, size, cols, p, rhs, out, step);
 #endif
   for (; p < size; ++p) {
