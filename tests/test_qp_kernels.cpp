@@ -19,17 +19,21 @@ namespace {
 
 using qptest::Rng;
 
+// With `step` > 1 the vectors are interleaved: entry j of vector r at
+// j·step + r (the MPC's x, y and z inputs); with 1 they follow each other.
+// Entries the product must not write stay NaN, and are checked to.
 template <typename Scalar>
-void checkSharedProduct(Rng& rng, int size, int cols, int stride) {
+void checkSharedProduct(Rng& rng, int size, int cols, int stride, int step = 1) {
   std::vector<Scalar> block(static_cast<std::size_t>(stride * size));
   for (Scalar& b : block) b = static_cast<Scalar>(rng.uniform(-1.0, 1.0));
   constexpr int count = 3;
-  std::vector<Scalar> rhs_data(static_cast<std::size_t>(count * size), Scalar(0));
+  const auto at = [&](int r, int j) {
+    return static_cast<std::size_t>(step == 1 ? r * size + j : j * step + r);
+  };
+  const std::size_t length = static_cast<std::size_t>(step == 1 ? count * size : size * step);
+  std::vector<Scalar> rhs_data(length, Scalar(0));
   for (int r = 0; r < count; ++r) {
-    for (int j = 0; j < cols; ++j) {
-      rhs_data[static_cast<std::size_t>(r * size + j)] =
-          static_cast<Scalar>(rng.uniform(-2.0, 2.0));
-    }
+    for (int j = 0; j < cols; ++j) rhs_data[at(r, j)] = static_cast<Scalar>(rng.uniform(-2.0, 2.0));
   }
   // Reference: B·g in long double, and Σ|B||g| for the rounding allowance.
   std::vector<long double> exact(static_cast<std::size_t>(count * size)), size_of(exact);
@@ -39,7 +43,7 @@ void checkSharedProduct(Rng& rng, int size, int cols, int stride) {
       for (int j = 0; j < size; ++j) {
         const long double term =
             static_cast<long double>(block[static_cast<std::size_t>(j * stride + p)]) *
-            rhs_data[static_cast<std::size_t>(r * size + j)];
+            rhs_data[at(r, j)];
         sum += term;
         magnitude += std::fabs(term);
       }
@@ -50,20 +54,24 @@ void checkSharedProduct(Rng& rng, int size, int cols, int stride) {
   const long double eps = std::numeric_limits<Scalar>::epsilon();
   auto run = [&](auto count_tag) {
     constexpr int used = decltype(count_tag)::value;
-    std::vector<Scalar> out_data(static_cast<std::size_t>(used * size),
-                                 std::numeric_limits<Scalar>::quiet_NaN());
+    std::vector<Scalar> out_data(length, std::numeric_limits<Scalar>::quiet_NaN());
     const Scalar* rhs[3];
     Scalar* out[3];
     for (int r = 0; r < used; ++r) {
-      rhs[r] = rhs_data.data() + r * size;
-      out[r] = out_data.data() + r * size;
+      rhs[r] = rhs_data.data() + at(r, 0);
+      out[r] = out_data.data() + at(r, 0);
     }
-    mpc::detail::sharedBlockProduct<used>(block.data(), stride, size, cols, rhs, out);
-    for (int r = 0; r < used; ++r) {
+    mpc::detail::sharedBlockProduct<used>(block.data(), stride, size, cols, rhs, out, step);
+    for (int r = 0; r < count; ++r) {
       for (int p = 0; p < size; ++p) {
-        const std::size_t at = static_cast<std::size_t>(r * size + p);
-        const long double error = std::fabs(out_data[at] - exact[at]);
-        REQUIRE(error <= (size + 2) * eps * size_of[at] + std::numeric_limits<Scalar>::min());
+        const Scalar value = out_data[at(r, p)];
+        if (r >= used) {
+          REQUIRE(std::isnan(value));  // not one of this product's vectors
+          continue;
+        }
+        const std::size_t k = static_cast<std::size_t>(r * size + p);
+        const long double error = std::fabs(value - exact[k]);
+        REQUIRE(error <= (size + 2) * eps * size_of[k] + std::numeric_limits<Scalar>::min());
       }
     }
   };
@@ -81,6 +89,8 @@ TEST_CASE("QP kernels: shared block products equal the plain product", "[qp][ker
       CAPTURE(size, cols);
       checkSharedProduct<double>(rng, size, cols, size);
       checkSharedProduct<float>(rng, size, cols, size + 3);
+      checkSharedProduct<double>(rng, size, cols, size, 3);  // interleaved x, y, z
+      checkSharedProduct<float>(rng, size, cols, size, 4);
     }
   }
 }

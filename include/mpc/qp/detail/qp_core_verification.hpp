@@ -85,15 +85,10 @@ void QpCore<Scalar>::setMultipliers() {
     if (c < n_) {
       bound_mult_[c] = y;
       const Scalar held = activeValue(c, ws_sign_[i]);
-      const Scalar shift = held - x_[c];
+      // A x is recomputed if this moves x: updating it by a·shift would keep
+      // the rounding of the old terms, which can dwarf the new value.
+      if (!(held == x_[c])) row_values_current_ = false;
       x_[c] = held;
-      // A x follows the snapped entry (rounding of the order of a fresh product).
-      if (row_values_current_ && shift != Scalar(0)) {
-        for (int k = 0; k < m_; ++k) {
-          if (c < row_end_[k])
-            row_value_[k] += rows_.data[k * rows_.row_stride + c * rows_.col_stride] * shift;
-        }
-      }
     } else {
       row_mult_[c - n_] = y;
     }
