@@ -315,6 +315,58 @@ TEST_CASE("QP trust: degenerate vertices with many duplicated constraints",
   }
 }
 
+TEST_CASE("QP trust: a dependence the constraints confirm needs no factor rebuild",
+          "[qp][trust][degenerate]") {
+  // A warm start holds k upper bounds with positive multipliers (H is
+  // diagonal on them); the most violated constraint is then a row that is a
+  // positive combination of exactly those bounds: dependent, its weights
+  // exact. The factor has been updated, so the solver doubts its pivot, but
+  // the residual of the combination confirms the dependence: weight moves
+  // onto the row, a bound leaves, and no rebuild is needed. Looser random
+  // rows over all variables keep the rows' path in play.
+  qptest::Rng rng(2026);
+  for (int trial = 0; trial < 40; ++trial) {
+    const int n = 4 + trial % 5;
+    const int k = 2 + trial % 3;
+    const int m = 4;
+    QpData<double> qp = qptest::emptyQp(n, m);
+    qp.H.setZero();
+    for (int i = 0; i < k; ++i) qp.H(i, i) = rng.uniform(0.5, 4.0);
+    qp.H.bottomRightCorner(n - k, n - k) = qptest::randomSpd(rng, n - k, 1e2);
+    Eigen::VectorXd target = rng.normalVector(n);
+    for (int i = 0; i < k; ++i) target(i) = rng.uniform(3.0, 6.0);
+    qp.f = -qp.H * target;
+    for (int i = 0; i < k; ++i) qp.ub(i) = 1.0;
+    double held = 0.0;  // the row's value with the k bounds held
+    for (int i = 0; i < k; ++i) {
+      qp.A(0, i) = rng.uniform(0.5, 2.0);
+      held += qp.A(0, i);
+    }
+    qp.uA(0) = held - rng.uniform(0.2, 0.8);
+    for (int r = 1; r < m; ++r) {
+      qp.A.row(r) = rng.normalVector(n).transpose();
+      qp.uA(r) = 1e3;
+    }
+    mpc::QpSolver<double> solver(n, m);
+    REQUIRE(solver.setHessian(qp.H) == QpSetupStatus::Success);
+    Eigen::Matrix<signed char, Eigen::Dynamic, 1> warm =
+        Eigen::Matrix<signed char, Eigen::Dynamic, 1>::Zero(n + m);
+    for (int i = 0; i < k; ++i) warm(i) = static_cast<signed char>(mpc::QpSide::Upper);
+    REQUIRE(solver.setWarmStart(warm) == QpSetupStatus::Success);
+    const RowMajor A = qp.A;
+    const QpStatus status = solver.solve(qp.f, qp.lb, qp.ub, A, qp.lA, qp.uA);
+    CAPTURE(trial, mpc::toString(status), solver.info().iterations);
+    REQUIRE(status == QpStatus::Optimal);
+    const qporacle::Problem p = qporacle::makeProblem(qp.H, qp.f, qp.lb, qp.ub, A, qp.lA, qp.uA);
+    const qporacle::Verdict verdict =
+        qporacle::judge(p, qporacle::readAnswer(solver, m), solver.settings.primal_tolerance,
+                        solver.settings.dual_tolerance, std::numeric_limits<double>::epsilon());
+    CHECK(verdict.worst() <= 2);
+    CHECK(solver.side(n) == mpc::QpSide::Upper);  // the row holds in the end
+    CHECK(solver.info().rebuilds == 0);
+  }
+}
+
 TEST_CASE("QP trust: the fuzz corpus and every fuzzing find replay cleanly", "[qp][trust][fuzz]") {
   int cases = 0;
   for (const char* folder : {"/fuzz/corpus", "/fuzz/regressions"}) {

@@ -126,6 +126,7 @@ class QpCore {
   QpStatus rebuild();  // the factor afresh; Optimal when done
   void primalFromMultipliers();
   bool mostViolated(int& constraint, int& sign);
+  bool dependenceConfirmed(int c, int sign);
   bool provesInfeasible(int c, int sign);
   Scalar verify(bool may_refine);  // sets wrong_sign_ (−1: none)
   void refine();

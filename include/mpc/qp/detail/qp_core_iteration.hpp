@@ -205,6 +205,46 @@ bool QpCore<Scalar>::provesInfeasible(int c, int sign) {
   return gap > allowance && std::isfinite(gap) && std::isfinite(allowance);
 }
 
+// c (side `sign`) failed to join W: is it dependent in truth, or only by
+// the rounding an updated factor gathers? With the weights p = G⁻¹g of this
+// factor (direction_), the residual r = g_c − Σ p_i g_i has ‖r‖²_{H⁻¹} at
+// least the exact pivot, whatever p is; so a residual below the pivot
+// tolerance, after the rounding of r itself (at most (q + 2)ε Σ|p_i|‖N_i‖
+// in the 2-norm, times √(trace H⁻¹) ≥ √λmax(H⁻¹) in the H⁻¹ norm), proves
+// the dependence at O(q·n) instead of a rebuild's O(q²·n). False: only a
+// fresh factor can tell. Leaves column_ and direction_ for c.
+template <typename Scalar>
+bool QpCore<Scalar>::dependenceConfirmed(int c, int sign) {
+  const int q = ldl_.size();
+  Scalar diagonal;
+  gramColumn(c, sign, q, diagonal);
+  if (!(diagonal > Scalar(0)) || !(diagonal < std::numeric_limits<Scalar>::infinity())) {
+    return false;
+  }
+  ldl_.solve(column_, direction_);
+  Scalar* residual = scratch_a_;
+  std::fill(residual, residual + n_, Scalar(0));
+  Scalar size = Scalar(0);  // Σ |weight|·‖N‖ over the terms of r
+  auto add = [&](int constraint, Scalar weight) {
+    if (constraint < n_) {
+      residual[constraint] += weight;
+    } else {
+      rowAxpy(constraint - n_, weight, residual);
+    }
+    size += std::abs(weight) * normalNorm(constraint);
+  };
+  add(c, Scalar(sign));
+  for (int i = 0; i < q; ++i) add(ws_constraint_[i], -direction_[i] * Scalar(ws_sign_[i]));
+  multiplyByBlocks(residual, scratch_b_);
+  const Scalar squared = dotProduct(residual, scratch_b_, n_);
+  Scalar trace = Scalar(0);
+  for (int p = 0; p < n_; ++p) trace += inverse(p, p);
+  const Scalar rounding =
+      std::sqrt(trace) * Scalar(q + 2) * std::numeric_limits<Scalar>::epsilon() * size;
+  const Scalar distance = std::sqrt(std::max(squared, Scalar(0))) + rounding;
+  return distance <= std::sqrt(settings_.pivot_tolerance * diagonal);  // false for NaN
+}
+
 template <typename Scalar>
 QpStatus QpCore<Scalar>::iterate() {
   multiplyByBlocks(f_, x_unc_);
@@ -313,11 +353,16 @@ QpStatus QpCore<Scalar>::iterate() {
     if (!countIteration()) return QpStatus::IterationLimit;
     if (tryAdd(c, sign, Scalar(0))) continue;
     // A pivot that looks dependent may be rounding accumulated over many
-    // updates of the factor: rebuild it from the Gram entries and retry.
+    // updates of the factor. Unless the constraints themselves confirm the
+    // dependence, the factor is rebuilt from the Gram entries and c retried.
+    bool weights_current = false;  // column_ and direction_ belong to c and this factor
     if (updates_since_rebuild_ > 0) {
-      const QpStatus rebuilt = rebuild();
-      if (rebuilt != QpStatus::Optimal) return rebuilt;
-      if (tryAdd(c, sign, Scalar(0))) continue;
+      weights_current = dependenceConfirmed(c, sign);
+      if (!weights_current) {
+        const QpStatus rebuilt = rebuild();
+        if (rebuilt != QpStatus::Optimal) return rebuilt;
+        if (tryAdd(c, sign, Scalar(0))) continue;
+      }
     }
 
     // 4. c depends on W: g_c = Σ p_i g_i. Raising λ_c by t while lowering λ_W
@@ -326,9 +371,11 @@ QpStatus QpCore<Scalar>::iterate() {
     //    unbounded: a ray that proves the primal infeasible, if it checks out.
     for (int attempt = 0; attempt <= n_; ++attempt) {
       const int qq = ldl_.size();
-      Scalar diagonal;
-      gramColumn(c, sign, qq, diagonal);
-      ldl_.solve(column_, direction_);
+      if (attempt > 0 || !weights_current) {
+        Scalar diagonal;
+        gramColumn(c, sign, qq, diagonal);
+        ldl_.solve(column_, direction_);
+      }
       int leaving = -1;
       Scalar t = Scalar(0);
       for (int i = 0; i < qq; ++i) {
