@@ -1,9 +1,9 @@
 # Catch2 (v2) tests and the package-consumer tests.
 #
-#   mpc_tests        tests/main.cpp + tests/test_*.cpp
+#   mpc_tests        tests/main.cpp + tests/test_*.cpp + tests/compiled_once.cpp
 #   mpc_scalar_tests tests/main.cpp + tests/test_qp_kernels.cpp on Eigen's
 #                    scalar paths (EIGEN_DONT_VECTORIZE)
-#   mpc_alloc_tests  tests/main.cpp + tests/alloc_*.cpp, every object built
+#   mpc_alloc_tests  tests/main.cpp + tests/alloc_*.cpp + compiled_once.cpp, every object built
 #                    with EIGEN_RUNTIME_NO_MALLOC (a separate binary: the
 #                    macro changes Eigen's inline functions, so mixing it
 #                    with ordinary objects would break the ODR) and without
@@ -64,8 +64,12 @@ function(mpc_add_test_executable name sim_target prefix)
     PROPERTIES TIMEOUT ${MPC_TEST_TIMEOUT} LABELS ${name})
 endfunction()
 
+# compiled_once.cpp: the planners and QP cores that the test files declare
+# extern (compiled_once.hpp), compiled once per executable with its flags.
+set(MPC_COMPILED_ONCE "${CMAKE_CURRENT_SOURCE_DIR}/compiled_once.cpp")
+
 if(MPC_TEST_SOURCES)
-  mpc_add_test_executable(mpc_tests mpc::sim "" ${MPC_TEST_SOURCES})
+  mpc_add_test_executable(mpc_tests mpc::sim "" ${MPC_TEST_SOURCES} ${MPC_COMPILED_ONCE})
   # test_status.cpp checks <mpc/version.hpp> against the project's version.
   target_compile_definitions(mpc_tests PRIVATE MPC_PROJECT_VERSION="${PROJECT_VERSION}")
   # test_example_cli.cpp reads the lemniscate example's JSON (the example's
@@ -87,7 +91,8 @@ endif()
 
 if(MPC_ALLOC_TEST_SOURCES)
   # EIGEN_RUNTIME_NO_MALLOC and -UNDEBUG come with mpc::sim_no_malloc.
-  mpc_add_test_executable(mpc_alloc_tests mpc::sim_no_malloc "alloc/" ${MPC_ALLOC_TEST_SOURCES})
+  mpc_add_test_executable(mpc_alloc_tests mpc::sim_no_malloc "alloc/" ${MPC_ALLOC_TEST_SOURCES}
+                          ${MPC_COMPILED_ONCE})
 endif()
 
 # ---- Consume the package the way users do (tests/consumer/) ----

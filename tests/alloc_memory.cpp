@@ -5,6 +5,8 @@
 #include <mpc/planner.hpp>
 #include <mpc/trajectory.hpp>
 
+#include "compiled_once.hpp"
+
 #include <catch2/catch.hpp>
 
 #include <cstddef>

@@ -7,6 +7,8 @@
 #include <mpc/model.hpp>
 #include <mpc/planner.hpp>
 
+#include "compiled_once.hpp"
+
 #include <Eigen/Core>
 #include <Eigen/QR>
 

@@ -5,6 +5,8 @@
 
 #include <mpc/qp/qp_solver.hpp>
 
+#include "compiled_once.hpp"
+
 #include "qp_oracle.hpp"
 
 #include <catch2/catch.hpp>

@@ -2,6 +2,7 @@
 // planner), replayed through the fuzz target's own checks. Not built in the
 // sanitizer preset: the fuzz stage replays both folders under ASan + UBSan.
 
+#include "compiled_once.hpp"
 #include "fuzz/corpus_files.hpp"
 #include "fuzz/planner_fuzz_case.hpp"
 

@@ -100,7 +100,10 @@ class Planner {
   /// result().status.
   template <typename DerivedRef>
   PlannerStatus step(Scalar time, const StateVector& measured,
-                     const Eigen::MatrixBase<DerivedRef>& reference);
+                     const Eigen::MatrixBase<DerivedRef>& reference) {
+    const bool loaded = loadReference(reference);
+    return stepLoaded(time, measured, loaded);
+  }
   /// One MPC step h after the last one (at time 0 for the first).
   template <typename DerivedRef>
   PlannerStatus step(const StateVector& measured, const Eigen::MatrixBase<DerivedRef>& reference) {
@@ -173,6 +176,10 @@ class Planner {
   bool fillGradient(const StateVector& x0);
   template <typename DerivedRef>
   bool loadReference(const Eigen::MatrixBase<DerivedRef>& reference);
+  /// step() once the reference is in reference_ (`reference_loaded` false:
+  /// it had the wrong shape or a non-finite entry). Not a template, so that
+  /// one compiled copy serves every reference type.
+  PlannerStatus stepLoaded(Scalar time, const StateVector& measured, bool reference_loaded);
   void linearisationPoints(const StateVector& x0);
   inline Position<Scalar> centreAt(int obstacle, int sample) const;
   Scalar surfaceTolerance(int obstacle) const;

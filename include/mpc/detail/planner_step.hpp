@@ -68,9 +68,9 @@ Planner<N, Scalar, MaxObstacles, MaxRows>::planAt(int stages, Scalar fraction) c
 }
 
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
-template <typename DerivedRef>
-PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::step(
-    Scalar time, const StateVector& measured, const Eigen::MatrixBase<DerivedRef>& reference) {
+PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::stepLoaded(Scalar time,
+                                                                    const StateVector& measured,
+                                                                    bool reference_loaded) {
   result_.fallback = Fallback::None;
   result_.hard_qp = QpStatus::NotRun;
   result_.soft_qp = QpStatus::NotRun;
@@ -90,7 +90,7 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::step(
     refused = PlannerStatus::InvalidTime;
   } else if (!measured.allFinite()) {
     refused = PlannerStatus::InvalidState;
-  } else if (!loadReference(reference)) {
+  } else if (!reference_loaded) {
     refused = PlannerStatus::InvalidReference;
   }
 
