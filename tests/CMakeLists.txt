@@ -65,11 +65,12 @@ function(mpc_add_test_executable name sim_target prefix)
 endfunction()
 
 # compiled_once.cpp: the planners and QP cores that the test files declare
-# extern (compiled_once.hpp), compiled once per executable with its flags.
+# extern (compiled_once.hpp), compiled once per executable with its flags;
+# listed first, so that the longest file starts first in a parallel build.
 set(MPC_COMPILED_ONCE "${CMAKE_CURRENT_SOURCE_DIR}/compiled_once.cpp")
 
 if(MPC_TEST_SOURCES)
-  mpc_add_test_executable(mpc_tests mpc::sim "" ${MPC_TEST_SOURCES} ${MPC_COMPILED_ONCE})
+  mpc_add_test_executable(mpc_tests mpc::sim "" ${MPC_COMPILED_ONCE} ${MPC_TEST_SOURCES})
   # test_status.cpp checks <mpc/version.hpp> against the project's version.
   target_compile_definitions(mpc_tests PRIVATE MPC_PROJECT_VERSION="${PROJECT_VERSION}")
   # test_example_cli.cpp reads the lemniscate example's JSON (the example's
@@ -91,8 +92,8 @@ endif()
 
 if(MPC_ALLOC_TEST_SOURCES)
   # EIGEN_RUNTIME_NO_MALLOC and -UNDEBUG come with mpc::sim_no_malloc.
-  mpc_add_test_executable(mpc_alloc_tests mpc::sim_no_malloc "alloc/" ${MPC_ALLOC_TEST_SOURCES}
-                          ${MPC_COMPILED_ONCE})
+  mpc_add_test_executable(mpc_alloc_tests mpc::sim_no_malloc "alloc/" ${MPC_COMPILED_ONCE}
+                          ${MPC_ALLOC_TEST_SOURCES})
 endif()
 
 # ---- Consume the package the way users do (tests/consumer/) ----

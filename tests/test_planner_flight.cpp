@@ -65,6 +65,31 @@ TEST_CASE("planner flight: a hard QP that fails without rows is not reported sof
   checkCommand(*planner);
 }
 
+TEST_CASE("planner flight: a warm-started solve that fails numerically is repeated cold once",
+          "[planner][flight][status]") {
+  // Tolerances no rounding meets, and no refinement: every solve fails its
+  // verification. The first step has no warm start and solves once; the
+  // next starts warm, fails, and tries once more from cold.
+  mpc::PlannerConfig<double> config;
+  config.qp.primal_tolerance = 1e-300;
+  config.qp.dual_tolerance = 1e-300;
+  config.qp.refinement_steps = 0;
+  auto planner = std::make_unique<mpc::Planner<20>>(config);
+  REQUIRE(planner->setupStatus() == mpc::PlannerSetupStatus::Success);
+  const mpc::State<double> x = mpc::State<double>::Zero();
+  const auto failed = [](mpc::QpStatus s) {
+    return s == mpc::QpStatus::NumericalError || s == mpc::QpStatus::Inaccurate;
+  };
+  CHECK(planner->step(x, farReference()) == mpc::PlannerStatus::Braking);
+  CHECK(planner->result().qp_solves == 1);
+  CHECK(failed(planner->result().hard_qp));
+  CHECK(planner->step(x, farReference()) == mpc::PlannerStatus::PreviousPlanUsed);
+  CHECK(planner->result().qp_solves == 2);
+  CHECK(failed(planner->result().hard_qp));
+  CHECK(planner->result().soft_qp == mpc::QpStatus::NotRun);
+  checkCommand(*planner);
+}
+
 TEST_CASE("planner flight: the step budget bounds the work and the plan is reused a bounded "
           "number of times",
           "[planner][flight][budget]") {

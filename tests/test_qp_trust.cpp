@@ -12,6 +12,8 @@
 
 #include <catch2/catch.hpp>
 
+#include <Eigen/Cholesky>
+
 #include <cmath>
 #include <string>
 #include <vector>
@@ -365,6 +367,50 @@ TEST_CASE("QP trust: a dependence the constraints confirm needs no factor rebuil
     CHECK(solver.side(n) == mpc::QpSide::Upper);  // the row holds in the end
     CHECK(solver.info().rebuilds == 0);
   }
+}
+
+TEST_CASE("QP trust: multipliers grown along a dual ray prove infeasibility",
+          "[qp][trust][regression]") {
+  // An infeasible planner QP whose iteration reaches a vertex with 117 of
+  // 120 constraints active, the multipliers so large that x0 − H⁻¹Nᵀλ
+  // cancels: nothing looks violated, the verification fails, and the
+  // multipliers themselves are the proof. With and without the caller's
+  // directions H⁻¹Aᵀ.
+  const auto seq = mpc::sim::readQpSequence(std::string(MPC_TEST_DATA_DIR) +
+                                            "/qp/planner-n40-infeasible-degenerate.qpseq");
+  REQUIRE(seq.error.empty());
+  const QpData<double> qp = toQpData(seq.problems[0]);
+  const RowMajor A = qp.A;
+  const Eigen::MatrixXd directions = qp.H.ldlt().solve(Eigen::MatrixXd(qp.A.transpose()));
+  for (const bool with_directions : {false, true}) {
+    mpc::QpSolver<double> solver(qp.n(), qp.m());
+    REQUIRE(solver.setHessian(qp.H) == QpSetupStatus::Success);
+    const QpStatus status = with_directions ? solver.solveWithDirections(qp.f, qp.lb, qp.ub, A,
+                                                                         qp.lA, qp.uA, directions)
+                                            : solver.solve(qp.f, qp.lb, qp.ub, A, qp.lA, qp.uA);
+    CAPTURE(with_directions, mpc::toString(status), solver.info().iterations);
+    CHECK(status == QpStatus::Infeasible);
+  }
+  // Corroboration: with one slack s ≥ 0 on every row (a x + s ≥ lA) priced
+  // ρ s + ½ s², ρ = 10⁶ far above any multiplier a feasible point would need,
+  // the optimum still needs s > 0.
+  const int n = qp.n();
+  QpData<double> soft = qptest::emptyQp(n + 1, qp.m());
+  soft.H.topLeftCorner(n, n) = qp.H;
+  soft.H(n, n) = 1.0;
+  soft.f.head(n) = qp.f;
+  soft.f(n) = 1e6;
+  soft.lb.head(n) = qp.lb;
+  soft.ub.head(n) = qp.ub;
+  soft.lb(n) = 0.0;
+  soft.A.leftCols(n) = qp.A;
+  soft.A.col(n).setOnes();
+  soft.lA = qp.lA;
+  soft.uA = qp.uA;
+  const Solved<> relaxed = solveProblem(soft);
+  REQUIRE(relaxed.status == QpStatus::Optimal);
+  CHECK(relaxed.verdict.worst() <= 2);
+  CHECK(relaxed.x(n) > 1e-6);
 }
 
 TEST_CASE("QP trust: the fuzz corpus and every fuzzing find replay cleanly", "[qp][trust][fuzz]") {

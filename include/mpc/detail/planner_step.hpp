@@ -156,6 +156,13 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::stepLoaded(Scalar time,
   rows_dropped_ = false;
   const auto solveStep = [&](bool warm) {
     QpStatus qp = solve(soft, warm);
+    // A warm start is a guess: a solve that fails numerically from it (a
+    // nearly dependent working set carried over) is repeated once from the
+    // unconstrained minimiser.
+    if (warm && (qp == QpStatus::NumericalError || qp == QpStatus::Inaccurate ||
+                 qp == QpStatus::RebuildLimit)) {
+      qp = solve(soft, false);
+    }
     if (!soft && qp == QpStatus::Infeasible && result_.num_rows > 0) {
       if (config_.infeasible_rows == InfeasibleRows::Drop) {
         rows_dropped_ = true;

@@ -128,6 +128,7 @@ class QpCore {
   bool mostViolated(int& constraint, int& sign);
   bool dependenceConfirmed(int c, int sign);
   bool provesInfeasible(int c, int sign);
+  bool multipliersProveInfeasible();
   Scalar verify(bool may_refine);  // sets wrong_sign_ (−1: none)
   void refine();
   void setMultipliers();

@@ -167,7 +167,8 @@ bool QpCore<Scalar>::mostViolated(int& constraint, int& sign) {
 // the box lb ≤ x ≤ ub exceeds Σμh by more than the constraints' combined
 // tolerance (QpStatus::Infeasible). Entries of e at rounding level
 // (τd against Σ|μ_i||N_i|) count as zero; any other entry on a variable
-// unbounded in that direction leaves nothing proven.
+// unbounded in that direction leaves nothing proven. With c < 0 the working
+// set alone is tested, μ = −p (multipliersProveInfeasible).
 template <typename Scalar>
 bool QpCore<Scalar>::provesInfeasible(int c, int sign) {
   const int q = ldl_.size();
@@ -185,9 +186,13 @@ bool QpCore<Scalar>::provesInfeasible(int c, int sign) {
       rowMagnitudeAxpy(constraint - n_, std::abs(weight), size);
     }
   };
-  add(c, Scalar(sign));
-  Scalar gap = -Scalar(sign) * activeValue(c, sign);  // −Σμh
-  Scalar allowance = tol * (normalNorm(c) + normalMagnitude(c, x_));
+  Scalar gap = Scalar(0);  // −Σμh
+  Scalar allowance = Scalar(0);
+  if (c >= 0) {
+    add(c, Scalar(sign));
+    gap = -Scalar(sign) * activeValue(c, sign);
+    allowance = tol * (normalNorm(c) + normalMagnitude(c, x_));
+  }
   for (int i = 0; i < q; ++i) {
     const int w = ws_constraint_[i];
     const Scalar mu = -direction_[i];
@@ -243,6 +248,19 @@ bool QpCore<Scalar>::dependenceConfirmed(int c, int sign) {
       std::sqrt(trace) * Scalar(q + 2) * std::numeric_limits<Scalar>::epsilon() * size;
   const Scalar distance = std::sqrt(std::max(squared, Scalar(0))) + rounding;
   return distance <= std::sqrt(settings_.pivot_tolerance * diagonal);  // false for NaN
+}
+
+// A candidate optimum that fails its verification: on an infeasible
+// problem the multipliers grow along a dual ray until the cancellation in
+// x₀ − H⁻¹Nᵀλ hides every violation. They are tested as that ray,
+// inequalities' clamped at zero (any μ ≥ 0 makes a valid test).
+template <typename Scalar>
+bool QpCore<Scalar>::multipliersProveInfeasible() {
+  for (int i = 0; i < ldl_.size(); ++i) {
+    const bool equality = isEquality(ws_constraint_[i]);
+    direction_[i] = equality ? -lambda_star_[i] : -std::max(lambda_star_[i], Scalar(0));
+  }
+  return provesInfeasible(-1, 0);
 }
 
 template <typename Scalar>
@@ -326,10 +344,12 @@ QpStatus QpCore<Scalar>::iterate() {
     if (!mostViolated(c, sign)) {
       const Scalar accuracy = verify(true);
       if (accuracy <= Scalar(1)) return QpStatus::Optimal;
-      if (++verifications > 2 * n_ + 2) {
+      if (multipliersProveInfeasible()) return QpStatus::Infeasible;
+      const auto unverified = [&] {
         return accuracy <= settings_.inaccurate_ratio ? QpStatus::Inaccurate
                                                       : QpStatus::NumericalError;
-      }
+      };
+      if (++verifications > 2 * n_ + 2) return unverified();
       // A factor built by many updates carries rounding into entries that
       // are exactly zero afresh (constraints H does not couple): rebuild it
       // and take the multipliers again.
@@ -345,10 +365,7 @@ QpStatus QpCore<Scalar>::iterate() {
         removeAt(wrong_sign_);
         continue;
       }
-      if (!mostViolated(c, sign)) {
-        return accuracy <= settings_.inaccurate_ratio ? QpStatus::Inaccurate
-                                                      : QpStatus::NumericalError;
-      }
+      if (!mostViolated(c, sign)) return unverified();
     }
     if (!countIteration()) return QpStatus::IterationLimit;
     if (tryAdd(c, sign, Scalar(0))) continue;
