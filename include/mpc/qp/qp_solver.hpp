@@ -51,7 +51,9 @@ namespace mpc {
 /// Verification. A candidate optimum is tested at the returned x with the
 /// exact formulas documented at QpStatus (every constraint, the working set's
 /// included, multipliers' signs, stationarity with the true H). If a test
-/// fails, Newton steps on the working set's KKT system refine x and y, and a
+/// fails, the multipliers are tested as a dual ray (an infeasible problem's
+/// grow along one until x₀ − H⁻¹Nᵀλ cancels: Infeasible if the test holds),
+/// Newton steps on the working set's KKT system refine x and y, and a
 /// constraint that the refined point violates re-enters the iteration; what
 /// still fails is Inaccurate or NumericalError, never Optimal.
 ///

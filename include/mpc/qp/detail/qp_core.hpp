@@ -99,7 +99,9 @@ class QpCore {
 
   // ---- products
   void multiplyByBlocks(const Scalar* v, Scalar* out, bool inverse = true);
-  void multiplyInPlace(const Scalar* v, Scalar* out, bool inverse);
+  template <typename First>
+  void productOverBlocks(const Scalar* v, Scalar* out, bool inverse, Eigen::Index step,
+                         First first);
   void multiplyByHessian(const Scalar* x, Scalar* hx);
   Scalar hessianMagnitude(int i, const Scalar* x) const;  // (|H||x|)_i
   Scalar rowDot(int k, const Scalar* v) const;

@@ -37,20 +37,32 @@ void QpCore<Scalar>::multiplyByBlocks(const Scalar* v, Scalar* out, bool inverse
     }
     return;
   }
+  // Interleaved blocks are read and written where they are; any other
+  // layout is gathered into block order and scattered back.
   if (state_.block_step > 0) {
-    multiplyInPlace(v, out, inverse);
+    productOverBlocks(v, out, inverse, state_.block_step,
+                      [&](int block) { return order_[blockStart(block)]; });
     return;
   }
   for (int p = 0; p < n_; ++p) gathered_[p] = v[order_[p]];
+  productOverBlocks(gathered_, product_, inverse, 1, [&](int block) { return blockStart(block); });
+  for (int p = 0; p < n_; ++p) out[order_[p]] = product_[p];
+}
+
+// The block products of multiplyByBlocks on vectors whose block b starts at
+// index first(b) and steps `step` from one variable to the next.
+template <typename Scalar>
+template <typename First>
+void QpCore<Scalar>::productOverBlocks(const Scalar* v, Scalar* out, bool inverse,
+                                       Eigen::Index step, First first) {
   for (int b = 0; b < state_.num_blocks; ++b) {
     if (has_earlier_twin_[b]) continue;  // done with the first of its group
-    const int start = blockStart(b);
-    const int size = block_end_[b] - start;
+    const int size = block_end_[b] - blockStart(b);
     const Scalar* shared = inverse ? hinv_ + inverse_block_[b] : hessian_ + hessian_block_[b];
-    const Eigen::Index stride = size;
     if (size == 1) {
       for (int member = b; member >= 0; member = next_twin_[member]) {
-        product_[block_end_[member] - 1] = shared[0] * gathered_[block_end_[member] - 1];
+        const int j = first(member);
+        out[j] = shared[0] * v[j];
       }
       continue;
     }
@@ -61,52 +73,11 @@ void QpCore<Scalar>::multiplyByBlocks(const Scalar* v, Scalar* out, bool inverse
       int count = 0;
       int used = 0;
       for (; member >= 0 && count < 3; member = next_twin_[member], ++count) {
-        const int at = block_end_[member] - size;
-        rhs[count] = gathered_ + at;
-        result[count] = product_ + at;
-        used = std::max(used, support(gathered_ + at, size));
-      }
-      if (count == 1) {
-        sharedBlockProduct<1>(shared, stride, size, used, rhs, result);
-      } else if (count == 2) {
-        sharedBlockProduct<2>(shared, stride, size, used, rhs, result);
-      } else {
-        sharedBlockProduct<3>(shared, stride, size, used, rhs, result);
-      }
-    }
-  }
-  for (int p = 0; p < n_; ++p) out[order_[p]] = product_[p];
-}
-
-// multiplyByBlocks when every block's variables are block_step apart (the
-// MPC's x, y and z inputs interleaved stage by stage): each block reads v and
-// writes out where they are, with no gathering into block order.
-template <typename Scalar>
-void QpCore<Scalar>::multiplyInPlace(const Scalar* v, Scalar* out, bool inverse) {
-  const Eigen::Index step = state_.block_step;
-  for (int b = 0; b < state_.num_blocks; ++b) {
-    if (has_earlier_twin_[b]) continue;  // done with the first of its group
-    const int start = blockStart(b);
-    const int size = block_end_[b] - start;
-    const Scalar* shared = inverse ? hinv_ + inverse_block_[b] : hessian_ + hessian_block_[b];
-    if (size == 1) {
-      for (int member = b; member >= 0; member = next_twin_[member]) {
-        const int j = order_[blockStart(member)];
-        out[j] = shared[0] * v[j];
-      }
-      continue;
-    }
-    for (int member = b; member >= 0;) {
-      const Scalar* rhs[3];
-      Scalar* result[3];
-      int count = 0;
-      int used = 0;
-      for (; member >= 0 && count < 3; member = next_twin_[member], ++count) {
-        const int first = order_[blockStart(member)];
-        rhs[count] = v + first;
-        result[count] = out + first;
+        const int at = first(member);
+        rhs[count] = v + at;
+        result[count] = out + at;
         int length = size;  // trailing zeros of this block's part of v
-        while (length > used && v[first + (length - 1) * step] == Scalar(0)) --length;
+        while (length > used && v[at + (length - 1) * step] == Scalar(0)) --length;
         used = std::max(used, length);
       }
       if (count == 1) {

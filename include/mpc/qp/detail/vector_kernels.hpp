@@ -97,23 +97,31 @@ void addScaled(Scalar weight, const Scalar* a, int n, Scalar* out) {
 #endif
 }
 
-/// True when every entry is finite: x − x is 0 for finite x and NaN for ±Inf
-/// and NaN, so the sum is exactly 0 only then (and cannot overflow).
+/// True when every entry is finite. The plain sum is finite when they all
+/// are (an infinite or NaN entry makes it infinite or NaN) and costs one
+/// addition an entry; a sum that is not, which finite entries can also give
+/// by overflowing, is decided by Σ (x − x): exactly 0 only for finite
+/// entries, and it cannot overflow.
 template <typename Scalar>
 bool allFiniteEntries(const Scalar* v, int n) {
 #ifdef EIGEN_VECTORIZE
   if (n == 0) return true;
   const auto m = Eigen::Map<const Eigen::Matrix<Scalar, Eigen::Dynamic, 1>>(v, n);
-  return (m - m).sum() == Scalar(0);
+  const Scalar total = m.sum();
+  return total - total == Scalar(0) || (m - m).sum() == Scalar(0);
 #else
   Scalar sum[4] = {};
   int j = 0;
   for (; j + 4 <= n; j += 4) {
 #pragma GCC unroll 4
-    for (int i = 0; i < 4; ++i) sum[i] += v[j + i] - v[j + i];
+    for (int i = 0; i < 4; ++i) sum[i] += v[j + i];
   }
-  for (; j < n; ++j) sum[0] += v[j] - v[j];
-  return (sum[0] + sum[1]) + (sum[2] + sum[3]) == Scalar(0);
+  for (; j < n; ++j) sum[0] += v[j];
+  const Scalar total = (sum[0] + sum[1]) + (sum[2] + sum[3]);
+  if (total - total == Scalar(0)) return true;
+  Scalar zero = Scalar(0);
+  for (int k = 0; k < n; ++k) zero += v[k] - v[k];
+  return zero == Scalar(0);
 #endif
 }
 
