@@ -13,6 +13,10 @@
 // the worst step's own cost with the interrupts and preemptions of a shared
 // machine filtered out (max_us keeps them), which is what a flight computer
 // running the planner on an isolated real-time core would see.
+//
+// PlannerStep/N40/budget60/16 runs N = 40 with 16 spheres under a step
+// budget of 60 active-set changes (PlannerConfig::active_set_budget): the
+// bounded step, whose cost the budget caps and whose fallbacks it counts.
 #include "bench_common.hpp"
 
 #include <algorithm>
@@ -21,10 +25,12 @@
 
 namespace {
 
-template <int N, typename Scalar = double>
+template <int N, typename Scalar = double, int Budget = 0>
 void BM_PlannerStep(benchmark::State& state) {
   const int obstacles = static_cast<int>(state.range(0));
-  auto planner = std::make_unique<mpc::Planner<N, Scalar>>();
+  mpc::PlannerConfig<Scalar> config;
+  config.active_set_budget = Budget;
+  auto planner = std::make_unique<mpc::Planner<N, Scalar>>(config);
   std::vector<mpc::Obstacle<Scalar>> set;
   for (const auto& o : mpc::bench::obstacleSet(obstacles)) {
     mpc::Obstacle<Scalar> cast;
@@ -77,6 +83,7 @@ BENCHMARK_TEMPLATE(BM_PlannerStep, 10)->Name("PlannerStep/N10")->Arg(0)->Arg(1)-
 BENCHMARK_TEMPLATE(BM_PlannerStep, 20)->Name("PlannerStep/N20")->Arg(0)->Arg(1)->Arg(4)->Arg(16);
 BENCHMARK_TEMPLATE(BM_PlannerStep, 40)->Name("PlannerStep/N40")->Arg(0)->Arg(1)->Arg(4)->Arg(16);
 BENCHMARK_TEMPLATE(BM_PlannerStep, 80)->Name("PlannerStep/N80")->Arg(0)->Arg(1)->Arg(4)->Arg(16);
+BENCHMARK_TEMPLATE(BM_PlannerStep, 40, double, 60)->Name("PlannerStep/N40/budget60")->Arg(16);
 BENCHMARK_TEMPLATE(BM_PlannerStep, 10, float)->Name("PlannerStep/N10/float")->Arg(1);
 BENCHMARK_TEMPLATE(BM_PlannerStep, 20, float)->Name("PlannerStep/N20/float")->Arg(1);
 

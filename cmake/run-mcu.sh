@@ -5,10 +5,10 @@
 #     the Cortex-M7 ones (mps2-an500), N = 10 and 20, each linked alone so
 #     that one that does not fit is reported and the others still run;
 #  3. every runnable image under qemu-system-arm -icount shift=0, with a
-#     timeout, printing its mcu-calibration:, mcu-memory: and mcu: lines.
+#     timeout, printing its mcu-calibration:, mcu-kernels:, mcu-memory: and mcu: lines.
 # Exits non-zero if anything failed: a compile or link (an image that does
 # not fit its memory map), a QEMU error or timeout, a status that differs
-# from the host's, an allocation in a step, a failed calibration.
+# from the host's, an allocation in a step, a failed calibration or kernel check.
 #
 #   bash cmake/run-mcu.sh [BUILD_DIR]    default build/mcu
 #
@@ -153,6 +153,9 @@ for entry in "${images[@]}"; do
   [ "$mallocs" = 0 ] || fail "$board N=$n: $mallocs allocations in the steps"
   if ! grep -q '^mcu-calibration: .* ok$' "$out"; then
     fail "$board N=$n: instruction-count calibration"
+  fi
+  if ! grep -q '^mcu-kernels: .* ok$' "$out"; then
+    fail "$board N=$n: the vector kernels differ from plain loops"
   fi
   if grep -q 'STACK_LIMIT_REACHED' "$out"; then
     fail "$board N=$n: the stack reached its limit"

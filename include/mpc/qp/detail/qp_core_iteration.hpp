@@ -268,7 +268,6 @@ QpStatus QpCore<Scalar>::iterate() {
   multiplyByBlocks(f_, x_unc_);
   for (int i = 0; i < n_; ++i) x_unc_[i] = -x_unc_[i];
   f_scale_ = ConstVectorMap(f_, n_).cwiseAbs().maxCoeff();
-  rowsTimes(x_unc_, row_unc_);
   ldl_.clear();
   candidate_of_ = -1;
   updates_since_rebuild_ = 0;

@@ -89,6 +89,8 @@ bool QpCore<Scalar>::tryAdd(int c, int sign, Scalar multiplier, bool relaxed) {
   ws_sign_[q] = static_cast<signed char>(sign);
   lambda_star_[q] = multiplier;
   active_[c] = static_cast<signed char>(sign);
+  // Step 1 of iterate() needs a row's value at x₀ only while it is a member.
+  if (c >= n_) row_unc_[c - n_] = rowDot(c - n_, x_unc_);
   return true;
 }
 

@@ -2,7 +2,8 @@
 // scalars. With SIMD, Eigen's reductions; without (a Cortex-M's FPU), loops
 // unrolled by four with four partial sums and fused multiply-adds where the
 // target has them, which spend about half the instructions of Eigen's scalar
-// reductions there.
+// reductions there. On a Cortex-M with a single-precision FPU the float
+// loops move four entries with one VLDM or VSTM (fourLoads, fourStore).
 #pragma once
 
 #include <Eigen/Core>
@@ -45,6 +46,35 @@ Scalar mulAdd(Scalar a, Scalar b, Scalar c) {
   }
 }
 
+#if !defined(EIGEN_VECTORIZE) && defined(__GNUC__) && defined(__ARM_ARCH_PROFILE) && \
+    __ARM_ARCH_PROFILE == 'M' && defined(__ARM_FP) && (__ARM_FP & 4)
+#define MPC_DETAIL_FOUR_FLOAT_MOVES 1
+/// Four consecutive floats from each of p and q, moved by one VLDMIA each
+/// (and stored by one VSTMIA, fourStore) that advances the pointer: one
+/// instruction and 1 + 4 cycles on a Cortex-M4 or M7 where four VLDR or
+/// VSTR take four instructions and 8 cycles (GCC does not merge them). The
+/// registers are fixed, s8–s15 (caller-saved), for VLDM needs a run of them.
+inline void fourLoads(const float*& p, float (&x)[4], const float*& q, float (&y)[4]) {
+  const auto& from_p = *reinterpret_cast<const float(*)[4]>(p);
+  const auto& from_q = *reinterpret_cast<const float(*)[4]>(q);
+  register float x0 asm("s8"), x1 asm("s9"), x2 asm("s10"), x3 asm("s11");
+  register float y0 asm("s12"), y1 asm("s13"), y2 asm("s14"), y3 asm("s15");
+  asm("vldmia %[p]!, {s8-s11}\n\tvldmia %[q]!, {s12-s15}"
+      : [p] "+r"(p), [q] "+r"(q), "=t"(x0), "=t"(x1), "=t"(x2), "=t"(x3), "=t"(y0), "=t"(y1),
+        "=t"(y2), "=t"(y3)
+      : "m"(from_p), "m"(from_q));
+  x[0] = x0, x[1] = x1, x[2] = x2, x[3] = x3;
+  y[0] = y0, y[1] = y1, y[2] = y2, y[3] = y3;
+}
+
+inline void fourStore(float*& p, const float (&in)[4]) {
+  auto& target = *reinterpret_cast<float(*)[4]>(p);
+  register float y0 asm("s12") = in[0], y1 asm("s13") = in[1], y2 asm("s14") = in[2],
+                    y3 asm("s15") = in[3];
+  asm("vstmia %[p]!, {s12-s15}" : [p] "+r"(p), "=m"(target) : "t"(y0), "t"(y1), "t"(y2), "t"(y3));
+}
+#endif
+
 template <typename Scalar>
 Scalar dotProduct(const Scalar* a, const Scalar* b, int n) {
 #ifdef EIGEN_VECTORIZE
@@ -53,6 +83,18 @@ Scalar dotProduct(const Scalar* a, const Scalar* b, int n) {
 #else
   Scalar sum[4] = {};
   int j = 0;
+#ifdef MPC_DETAIL_FOUR_FLOAT_MOVES
+  if constexpr (std::is_same_v<Scalar, float>) {
+    const float* pa = a;
+    const float* pb = b;
+    for (; j + 4 <= n; j += 4) {
+      float x[4], y[4];
+      fourLoads(pa, x, pb, y);
+#pragma GCC unroll 4
+      for (int i = 0; i < 4; ++i) sum[i] = mulAdd(x[i], y[i], sum[i]);
+    }
+  }
+#endif
   for (; j + 4 <= n; j += 4) {
 #pragma GCC unroll 4
     for (int i = 0; i < 4; ++i) sum[i] = mulAdd(a[j + i], b[j + i], sum[i]);
@@ -87,6 +129,20 @@ void addScaled(Scalar weight, const Scalar* a, int n, Scalar* out) {
   for (int j = 0; j < n; ++j) out[j] += weight * (Absolute ? std::abs(a[j]) : a[j]);
 #else
   int j = 0;
+#ifdef MPC_DETAIL_FOUR_FLOAT_MOVES
+  if constexpr (std::is_same_v<Scalar, float>) {
+    const float* pa = a;
+    const float* read = out;
+    float* write = out;
+    for (; j + 4 <= n; j += 4) {
+      float x[4], y[4];
+      fourLoads(pa, x, read, y);
+#pragma GCC unroll 4
+      for (int i = 0; i < 4; ++i) y[i] = mulAdd(weight, Absolute ? std::abs(x[i]) : x[i], y[i]);
+      fourStore(write, y);
+    }
+  }
+#endif
   for (; j + 4 <= n; j += 4) {
 #pragma GCC unroll 4
     for (int i = 0; i < 4; ++i) {
