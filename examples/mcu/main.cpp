@@ -71,11 +71,11 @@ bool calibrate() {
   return ok;
 }
 
-// The vector kernels the solver runs on this target (on a Cortex-M with a
-// single-precision FPU, with four-float VLDM/VSTM moves) against plain loops
-// in the same order of operations: every length 0 … 13 at every start 0 … 3
-// (the tails and any word alignment), bit for bit; and the finiteness test
-// with an Inf or NaN at each position.
+// The vector kernels the solver runs on this target (the dot product and
+// scaled additions with four-float VLDM/VSTM moves on a Cortex-M with a
+// single-precision FPU) against plain loops in the same order of operations: every length 0 … 13 at
+// every start 0 … 3 (the tails and any word alignment), bit for bit; and the finiteness test with
+// an Inf or NaN at each position.
 bool checkKernels() {
   constexpr int size = 20;
   float a[size], b[size], out[size], expected[size];

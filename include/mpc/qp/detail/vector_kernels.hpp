@@ -51,9 +51,9 @@ Scalar mulAdd(Scalar a, Scalar b, Scalar c) {
 #define MPC_DETAIL_FOUR_FLOAT_MOVES 1
 /// Four consecutive floats from each of p and q, moved by one VLDMIA each
 /// (and stored by one VSTMIA, fourStore) that advances the pointer: one
-/// instruction and 1 + 4 cycles on a Cortex-M4 or M7 where four VLDR or
-/// VSTR take four instructions and 8 cycles (GCC does not merge them). The
-/// registers are fixed, s8–s15 (caller-saved), for VLDM needs a run of them.
+/// instruction where GCC emits four VLDR or VSTR (the Cortex-M4 manual lists
+/// 1 + N cycles for VLDM and VSTM, 2 for each VLDR and VSTR). The registers
+/// are fixed, s8–s15 (caller-saved), for VLDM needs a run of them.
 inline void fourLoads(const float*& p, float (&x)[4], const float*& q, float (&y)[4]) {
   const auto& from_p = *reinterpret_cast<const float(*)[4]>(p);
   const auto& from_q = *reinterpret_cast<const float(*)[4]>(q);
@@ -122,7 +122,9 @@ Scalar largestMagnitude(const Scalar* a, int n) {
 #endif
 }
 
-/// out += weight·a (absolute: out += weight·|a|), entry by entry.
+/// out += weight·a (absolute: out += weight·|a|), entry by entry. a and out
+/// are one array or do not overlap: the four-float path reads four entries
+/// of each before it writes.
 template <bool Absolute, typename Scalar>
 void addScaled(Scalar weight, const Scalar* a, int n, Scalar* out) {
 #ifdef EIGEN_VECTORIZE
