@@ -2,6 +2,8 @@
 // row when a constraint joins the active set and downdated when one leaves.
 #pragma once
 
+#include <mpc/qp/detail/vector_kernels.hpp>
+
 #include <cmath>
 
 namespace mpc::detail {
@@ -33,12 +35,7 @@ class GramLdl {
   Scalar tryAppend(const Scalar* g, Scalar g_cc) {
     const int q = size_;
     // Forward substitution L y = g by rows; then l = D⁻¹ y and d = g_cc − lᵀ y.
-    for (int i = 0; i < q; ++i) {
-      const Scalar* row = l_ + packedLowerSize(i);
-      Scalar y = g[i];
-      for (int j = 0; j < i; ++j) y -= row[j] * work_[j];
-      work_[i] = y;
-    }
+    for (int i = 0; i < q; ++i) work_[i] = minusRowTimes(g[i], i, work_);
     Scalar* new_row = l_ + packedLowerSize(q);
     Scalar pivot = g_cc;
     for (int i = 0; i < q; ++i) {
@@ -93,21 +90,40 @@ class GramLdl {
   void solve(const Scalar* b, Scalar* x) const {
     const int q = size_;
     // Forward by rows (contiguous), backward by rows as updates.
-    for (int i = 0; i < q; ++i) {
-      const Scalar* row = l_ + packedLowerSize(i);
-      Scalar y = b[i];
-      for (int j = 0; j < i; ++j) y -= row[j] * x[j];
-      x[i] = y;
-    }
+    for (int i = 0; i < q; ++i) x[i] = minusRowTimes(b[i], i, x);
     for (int i = 0; i < q; ++i) x[i] /= d_[i];
     for (int i = q - 1; i > 0; --i) {
       const Scalar* row = l_ + packedLowerSize(i);
       const Scalar xi = x[i];
-      for (int j = 0; j < i; ++j) x[j] -= row[j] * xi;
+      if (viaKernels(i)) {
+        addScaled<false>(-xi, row, i, x);
+      } else {
+        for (int j = 0; j < i; ++j) x[j] -= row[j] * xi;
+      }
     }
   }
 
  private:
+  // With SIMD, a row from this length on goes to the vector kernels: a dot
+  // product sums independent products, where a running difference waits on
+  // each subtraction in turn (at q ≈ 100, most of a solve). Shorter rows, and
+  // every row without SIMD (a Cortex-M, whose working sets are short), stay
+  // in plain loops, which a call would not beat.
+#ifdef EIGEN_VECTORIZE
+  static constexpr int kernel_length = 16;
+#else
+  static constexpr int kernel_length = -1;  // never
+#endif
+  static bool viaKernels(int length) { return kernel_length >= 0 && length >= kernel_length; }
+
+  /// y − Σ_j L(i, j) v_j over j < i.
+  Scalar minusRowTimes(Scalar y, int i, const Scalar* v) const {
+    const Scalar* row = l_ + packedLowerSize(i);
+    if (viaKernels(i)) return y - dotProduct(row, v, i);
+    for (int j = 0; j < i; ++j) y -= row[j] * v[j];
+    return y;
+  }
+
   Scalar* l_;
   Scalar* d_;
   Scalar* work_;
