@@ -95,31 +95,21 @@ class GramLdl {
     for (int i = q - 1; i > 0; --i) {
       const Scalar* row = l_ + packedLowerSize(i);
       const Scalar xi = x[i];
-      if (viaKernels(i)) {
-        addScaled<false>(-xi, row, i, x);
-      } else {
-        for (int j = 0; j < i; ++j) x[j] -= row[j] * xi;
-      }
+      for (int j = 0; j < i; ++j) x[j] -= row[j] * xi;  // independent: vectorised as it is
     }
   }
 
  private:
-  // With SIMD, a row from this length on goes to the vector kernels: a dot
-  // product sums independent products, where a running difference waits on
-  // each subtraction in turn (at q ≈ 100, most of a solve). Shorter rows, and
-  // every row without SIMD (a Cortex-M, whose working sets are short), stay
-  // in plain loops, which a call would not beat.
-#ifdef EIGEN_VECTORIZE
-  static constexpr int kernel_length = 16;
-#else
-  static constexpr int kernel_length = -1;  // never
-#endif
-  static bool viaKernels(int length) { return kernel_length >= 0 && length >= kernel_length; }
-
-  /// y − Σ_j L(i, j) v_j over j < i.
+  // y − Σ_j L(i, j) v_j over j < i. With SIMD, a row of 16 or more is one
+  // dot product: it sums independent products, where a running difference
+  // waits on each subtraction in turn (at q ≈ 100, most of a solve). Shorter
+  // rows, and every row without SIMD (a Cortex-M, whose working sets are
+  // short), stay a plain loop, which a call would not beat.
   Scalar minusRowTimes(Scalar y, int i, const Scalar* v) const {
     const Scalar* row = l_ + packedLowerSize(i);
-    if (viaKernels(i)) return y - dotProduct(row, v, i);
+#ifdef EIGEN_VECTORIZE
+    if (i >= 16) return y - dotProduct(row, v, i);
+#endif
     for (int j = 0; j < i; ++j) y -= row[j] * v[j];
     return y;
   }
