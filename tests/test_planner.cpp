@@ -112,6 +112,18 @@ TEST_CASE("planner: NaN/Inf in the measured state", "[planner][bad-input]") {
     CHECK(planner->result().planned_inputs.allFinite());
     CHECK(planner->result().predicted_states.allFinite());
   }
+  SECTION("before any plan: nothing is kept, the next step plans from its measurement") {
+    // The zero substitute is no plan: APS must not feed the next step a
+    // prediction made from it (0.2 m off here, under ē = 0.3 m).
+    x(component) = bad;
+    REQUIRE(planner->step(x, ref) == mpc::PlannerStatus::InvalidState);
+    auto fresh = std::make_unique<Planner20>();
+    REQUIRE(fresh->step(start(), lemniscateReference(1)) == mpc::PlannerStatus::Success);
+    CHECK(planner->step(start(), lemniscateReference(1)) == mpc::PlannerStatus::Success);
+    CHECK(planner->result().smoothing.fed_measured);
+    CHECK(planner->result().smoothing.fed_state == start());
+    CHECK((planner->result().command - fresh->result().command).norm() < 1e-12);
+  }
   SECTION("after a plan: braking from the predicted state, then recovery") {
     REQUIRE(planner->step(x, ref) == mpc::PlannerStatus::Success);
     const Vector6 predicted = planner->result().predicted_states.col(0);
@@ -441,6 +453,56 @@ TEST_CASE("planner: setWeightMatrices refuses bad matrices and keeps the old wei
     CHECK(planner->setupStatus() == mpc::PlannerSetupStatus::Success);  // old weights kept
     CHECK(planner->step(start(), lemniscateReference(0)) == mpc::PlannerStatus::Success);
     CHECK((planner->result().command - reference_planner->result().command).norm() < 1e-12);
+  }
+}
+
+TEST_CASE("planner: inside a sphere under InfeasibleRows::Drop is InsideObstacle",
+          "[planner][fallback]") {
+  // The paper's rule solves the hard QP (its rows may well be feasible, the
+  // plan leading out) or drops the rows; either way the vehicle is inside.
+  Config config = Config::paper();
+  config.rows_at_first_step = true;
+  auto planner = std::make_unique<Planner20>(config);
+  mpc::Obstacle<double> around = paperObstacle();
+  around.centre = start().head<3>() + Vector3(0.1, 0, 0);
+  REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<double>>{around}) ==
+          mpc::PlannerSetupStatus::Success);
+  for (int k = 0; k < 3; ++k) {
+    INFO("step " << k);
+    CHECK(planner->step(start(), lemniscateReference(k)) == mpc::PlannerStatus::InsideObstacle);
+    CHECK(planner->result().fallback != mpc::Fallback::SoftRows);
+    checkCommandSane(*planner, config);
+  }
+}
+
+TEST_CASE("planner: without extrapolation no row comes from beyond the previous plan",
+          "[planner][rows]") {
+  // Steps 2h apart: samples N − 1 and N of the second step lie past the
+  // first plan's last sample. A sphere on the extrapolated sample N − 1 gets
+  // a row only when extrapolation is allowed.
+  for (const bool extrapolate : {false, true}) {
+    CAPTURE(extrapolate);
+    Config config = Config::paper();
+    config.extrapolate_last_sample = extrapolate;
+    auto planner = std::make_unique<Planner20>(config);
+    const Vector6 x = (Vector6() << 0, 0, 1, 1, 0, 0).finished();
+    const Vector3 p0 = x.head<3>();
+    const Vector3 v = x.tail<3>();
+    REQUIRE(planner->step(0.0, x, plantest::straightReference<kN>(p0, v, 0.2)) ==
+            mpc::PlannerStatus::Success);
+    const Vector6 last = planner->result().predicted_states.col(kN - 1);
+    mpc::Obstacle<double> beyond;
+    beyond.centre = last.head<3>() + 0.2 * last.tail<3>();  // the extrapolated sample N − 1
+    beyond.radius = 0.05;
+    REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<double>>{beyond}) ==
+            mpc::PlannerSetupStatus::Success);
+    const Vector6 later = (Vector6() << 0.4, 0, 1, 1, 0, 0).finished();
+    planner->step(0.4, later, plantest::straightReference<kN>(p0, v, 0.2, 0.4));
+    const auto& res = planner->result();
+    int beyond_rows = 0;
+    for (int k = 0; k < res.num_rows; ++k)
+      beyond_rows += res.rows[static_cast<std::size_t>(k)].sample > kN - 2;
+    CHECK(beyond_rows == (extrapolate ? 1 : 0));
   }
 }
 

@@ -167,8 +167,10 @@ TEST_CASE("paper preset: rows, fed state and plan follow eq. 12-15 and 20-21 ste
     // The plan is the optimum of the paper's QP, or of the QP without its
     // rows when they made it infeasible; a failed solve's fallback (the
     // previous plan, braking) is no QP answer to check.
-    const bool dropped = result.status == mpc::PlannerStatus::ObstacleRowsDropped;
-    CHECK(dropped == (result.fallback == mpc::Fallback::DroppedRows));
+    // Dropped rows say so, unless the vehicle is inside a sphere: that status comes first.
+    const bool dropped = result.fallback == mpc::Fallback::DroppedRows;
+    CHECK((result.status == mpc::PlannerStatus::ObstacleRowsDropped) ==
+          (dropped && result.status != mpc::PlannerStatus::InsideObstacle));
     drops += dropped;
     const bool answer = result.fallback == mpc::Fallback::None || dropped;
     fallbacks += !answer;

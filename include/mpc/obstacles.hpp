@@ -3,6 +3,7 @@
 #pragma once
 
 #include <mpc/model.hpp>
+#include <mpc/qp/detail/precision.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -20,8 +21,8 @@ struct Obstacle {
   Position<Scalar> velocity = Position<Scalar>::Zero();  ///< m/s, world frame
   Scalar radius = Scalar(0.25);                          ///< safety radius r_min, m
   /// When `centre` held, s, on the clock of Planner::step (whose untimed call
-  /// counts h per call from 0 after construction or reset()); empty: at the
-  /// time of the next step after setObstacles().
+  /// counts h per call from 0 at the first step; reset() keeps the clock);
+  /// empty: at the time of the next step after setObstacles().
   std::optional<Scalar> time;
 };
 
@@ -39,9 +40,7 @@ constexpr const char* toString(ObstacleRowPolicy policy) {
 }
 
 namespace detail {
-/// ‖v‖ without overflow or underflow in the squares (a sphere 2⁶⁰⁰ m away
-/// is 2⁶⁰⁰ m away, not infinitely far): the plain norm when its square is
-/// comfortably normal and finite, else ‖v‖∞·‖v/‖v‖∞‖.
+/// ‖v‖∞·‖v/‖v‖∞‖: no square overflows or underflows.
 template <typename Scalar, int Rows>
 Scalar scaledNorm(const Eigen::Matrix<Scalar, Rows, 1>& v) {
   const Scalar scale = v.cwiseAbs().maxCoeff();
@@ -49,6 +48,9 @@ Scalar scaledNorm(const Eigen::Matrix<Scalar, Rows, 1>& v) {
   return scale * (v / scale).norm();
 }
 
+/// ‖v‖ without overflow or underflow in the squares (a sphere 2⁶⁰⁰ m away
+/// is 2⁶⁰⁰ m away, not infinitely far): the plain norm when its square is
+/// comfortably normal and finite, else scaledNorm.
 template <typename Derived>
 inline typename Derived::Scalar safeNorm(const Eigen::MatrixBase<Derived>& v) {
   using Scalar = typename Derived::Scalar;
@@ -57,7 +59,6 @@ inline typename Derived::Scalar safeNorm(const Eigen::MatrixBase<Derived>& v) {
       squared > std::numeric_limits<Scalar>::min() * Scalar(4)) {
     return std::sqrt(squared);
   }
-  // Rare: kept out of line, so that the common case inlines.
   return scaledNorm(typename Derived::PlainObject(v));
 }
 }  // namespace detail
@@ -81,8 +82,10 @@ Scalar tangentNormal(const Position<Scalar>& point, const Position<Scalar>& cent
                      const Position<Scalar>& fallback, Position<Scalar>& normal) {
   const Position<Scalar> offset = point - centre;
   const Scalar distance = detail::safeNorm(offset);
-  // Below this the direction is noise: 1e-9 of the scale of the problem.
-  const Scalar tiny = Scalar(1e-9) * (Scalar(1) + detail::safeNorm(centre));
+  // Below this the direction is rounding noise, relative to the scale of the
+  // problem (about 10⁷ units of rounding in double, 10 in float).
+  const Scalar tiny =
+      detail::byPrecision<Scalar>(1e-9, 1e-6) * (Scalar(1) + detail::safeNorm(centre));
   if (distance > tiny) {
     normal = offset / distance;
   } else {

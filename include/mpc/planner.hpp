@@ -78,7 +78,10 @@ class Planner {
   /// Replaces the per-axis diagonal weights by full 3N×3N matrices Q, R, S
   /// (acting on Ŷ, Û and ΔÛ of eq. 11). Set-up: allocates the full
   /// matrices (about 3·(3N)² scalars) and, when the weights couple the
-  /// axes, the QP workspace for a dense H.
+  /// axes, the QP workspace for a dense H. Matrices that are not finite,
+  /// symmetric and 3N×3N with Q, S ≥ 0 and R > 0 are refused (InvalidConfig)
+  /// and the previous weights kept; an H that then fails to factor refuses
+  /// the planner (configIssue() Hessian) until weights that factor are set.
   template <typename DerivedQ, typename DerivedR, typename DerivedS>
   PlannerSetupStatus setWeightMatrices(const Eigen::MatrixBase<DerivedQ>& q,
                                        const Eigen::MatrixBase<DerivedR>& r,

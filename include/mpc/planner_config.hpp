@@ -39,8 +39,9 @@ struct PlannerConfig {
   // -- obstacles (eq. 12–15)
   ObstacleRowPolicy row_policy = ObstacleRowPolicy::EveryCollision;
   /// A previous-plan sample gets a row when within radius + margin of the
-  /// centre. A margin > 0 keeps the row for a sample the last plan left on the
-  /// tangent plane (d = r ± 1e-9), which would otherwise chatter.
+  /// centre (with continuous_clearance, the inflated radius R of obstacles.hpp). A margin > 0 keeps
+  /// the row for a sample the last plan left on the tangent plane (d = r ± 1e-9), which would
+  /// otherwise chatter.
   Scalar activation_margin = Scalar(0.05);
   /// Extra solves allowed per step to add rows for plan samples that the
   /// first solve leaves inside a sphere (exact distance, not the linearisation).
@@ -48,9 +49,10 @@ struct PlannerConfig {
   /// The first step has no previous plan: true linearises its rows at the
   /// unforced prediction; false (the paper) gives it no rows.
   bool rows_at_first_step = true;
-  /// Sample N has no previous-plan sample at the same time: true linearises
-  /// its row at the previous plan's last state extrapolated one step; false
-  /// (the paper) gives it no row.
+  /// Samples past the previous plan's horizon (sample N when steps come h
+  /// apart) have no previous-plan sample at the same time: true linearises
+  /// their rows at its last state extrapolated; false (the paper) gives them
+  /// no row.
   bool extrapolate_last_sample = true;
   /// Hard QP infeasible because of its rows: soften them, or drop them (the paper).
   InfeasibleRows infeasible_rows = InfeasibleRows::Soften;
@@ -74,8 +76,9 @@ struct PlannerConfig {
   Scalar slack_weight = Scalar(1);     ///< quadratic price of the slack (keeps H definite)
   Scalar braking_time = Scalar(0.5);   ///< braking command u = clamp(−v / braking_time)
   /// Consecutive steps the previous plan may stand in for a failed QP; the
-  /// next failure brakes. Each reuse shifts the plan by one step, so beyond
-  /// a few steps it holds its last input.
+  /// next failure brakes. Each reuse moves the plan on by the stages elapsed
+  /// (one when steps come h apart), so beyond a few steps it holds its last
+  /// input.
   int max_plan_reuse = 5;
   // -- work per step
   /// Settings of the step's QP solves. max_iterations caps each solve; the

@@ -19,12 +19,14 @@ enum class PlannerStatus {
                               ///< exactly penalised slack
   ObstacleRowsDropped,        ///< the rows made the hard QP infeasible: solved without
                               ///< them (InfeasibleRows::Drop, the paper's rule)
-  InsideObstacle,             ///< the vehicle is inside a safety sphere; rows were softened
+  InsideObstacle,             ///< the vehicle is inside a safety sphere: QP optimal, rows
+                              ///< softened (InfeasibleRows::Soften) or as the rule says
+                              ///< (see fallback)
   PreviousPlanUsed,           ///< no QP answer (see hard_qp, soft_qp): the previous plan
-                              ///< shifted by one step
+                              ///< moved on by the stages elapsed since it was made
   Braking,                    ///< no QP answer and no usable previous plan: braking
   BudgetExhausted,            ///< the step's active-set budget ran out: previous plan
-                              ///< shifted, else braking (see fallback)
+                              ///< moved on, else braking (see fallback)
   InvalidState,               ///< NaN/Inf in the measured state, or a state so large that
                               ///< the cost overflows: braking command
   InvalidReference,           ///< NaN/Inf, wrong size, or so large that the cost
@@ -84,7 +86,7 @@ enum class Fallback {
   None,          ///< the hard QP's optimum
   SoftRows,      ///< the QP with one slack on all obstacle rows, penalised exactly
   DroppedRows,   ///< the QP without its obstacle rows (InfeasibleRows::Drop)
-  PreviousPlan,  ///< the previous plan, shifted one step
+  PreviousPlan,  ///< the previous plan, moved on by the stages elapsed
   Braking,       ///< decelerate: u = clamp(−v / braking_time)
 };
 

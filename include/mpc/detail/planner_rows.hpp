@@ -171,7 +171,10 @@ bool Planner<N, Scalar, MaxObstacles, MaxRows>::addRow(int obstacle, int sample,
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 void Planner<N, Scalar, MaxObstacles, MaxRows>::collectRows(const StateVector& x0) {
   if (!has_plan_ && !config_.rows_at_first_step) return;
-  const int last = has_plan_ && !config_.extrapolate_last_sample ? N - 1 : N;
+  // Without extrapolation, only samples the previous plan covers (the last
+  // one N − 1 when steps come h apart).
+  const int covered = N - elapsed_stages_ - (elapsed_fraction_ > Scalar(0) ? 1 : 0);
+  const int last = has_plan_ && !config_.extrapolate_last_sample ? covered : N;
   const auto position = [&](int j) -> Position<Scalar> {
     return j == 0 ? Position<Scalar>(x0.template head<3>()) : Position<Scalar>(points_.col(j - 1));
   };
@@ -261,12 +264,12 @@ Scalar Planner<N, Scalar, MaxObstacles, MaxRows>::clearance(const StateVector& x
   // chord deviation, the most by which the path can come closer than the
   // nearer sample (the chord's nearest point is within half its length of an
   // end). Steps whose samples are far enough then need no exact bound.
-  std::array<Scalar, static_cast<std::size_t>(N)> slack{};
+  std::array<Scalar, static_cast<std::size_t>(N)> allowance{};
   if (config_.continuous_clearance) {
     Position<Scalar> from = x0.template head<3>();
     for (int i = 1; i <= N; ++i) {
       const Position<Scalar> to = result_.predicted_states.col(i - 1).template head<3>();
-      slack[static_cast<std::size_t>(i - 1)] =
+      allowance[static_cast<std::size_t>(i - 1)] =
           detail::safeNorm(to - from) / Scalar(2) +
           chordDeviation(
               detail::safeNorm(inputs_.template segment<input_size>(input_size * (i - 1))),
@@ -292,8 +295,8 @@ Scalar Planner<N, Scalar, MaxObstacles, MaxRows>::clearance(const StateVector& x
           detail::safeNorm(result_.predicted_states.col(i - 1).template head<3>() - centreAt(o, i));
       Scalar d = to_distance - ob.radius;
       if (config_.continuous_clearance) {
-        d = std::min(from_distance, to_distance) - slack[static_cast<std::size_t>(i - 1)] - drift -
-            ob.radius;
+        d = std::min(from_distance, to_distance) - allowance[static_cast<std::size_t>(i - 1)] -
+            drift - ob.radius;
       }
       if (d != d) d = lowest;
       quick[static_cast<std::size_t>(i - 1)] = d;

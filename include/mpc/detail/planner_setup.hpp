@@ -5,6 +5,7 @@
 
 #include <mpc/detail/dense.hpp>
 #include <mpc/planner.hpp>
+#include <mpc/qp/detail/precision.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -173,7 +174,8 @@ PlannerSetupStatus Planner<N, Scalar, MaxObstacles, MaxRows>::setWeightMatrices(
     if (m.rows() != num_inputs || m.cols() != num_inputs || !m.allFinite()) return false;
     Dense dense = m;
     const Scalar scale = std::max(Scalar(1), dense.cwiseAbs().maxCoeff());
-    if ((dense - dense.transpose()).cwiseAbs().maxCoeff() > Scalar(1e-9) * scale) return false;
+    const Scalar asymmetry = detail::byPrecision<Scalar>(1e-9, 1e-5) * scale;
+    if ((dense - dense.transpose()).cwiseAbs().maxCoeff() > asymmetry) return false;
     if (!strictly) {
       dense.diagonal().array() += Scalar(1e3) * std::numeric_limits<Scalar>::epsilon() * scale;
     }

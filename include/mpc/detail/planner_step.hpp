@@ -124,21 +124,33 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::stepLoaded(Scalar time,
     }
   }
   if (refused != PlannerStatus::Success) {
+    // Without a usable measurement the plan's state at this time stands in
+    // (its first state when the clock could not advance); with no plan, the
+    // state at rest at the origin, which brakes to zero and is never kept as a
+    // plan: the next step's APS must not compare a measurement with it.
+    const bool clock_advanced =
+        refused != PlannerStatus::InvalidConfig && refused != PlannerStatus::InvalidTime;
+    const bool state_known = measured.allFinite() || has_plan_;
     StateVector substitute = measured;
-    if (!substitute.allFinite()) {
-      substitute = has_plan_ ? StateVector(plan_states_.col(0)) : StateVector::Zero();
+    if (!measured.allFinite()) {
+      substitute = !has_plan_       ? StateVector::Zero()
+                   : clock_advanced ? planAt(elapsed_stages_, elapsed_fraction_)
+                                    : StateVector(plan_states_.col(0));
     }
     result_.smoothing = SmoothingDecision<Scalar>{};
     result_.smoothing.fed_state = substitute;
     brake(substitute);
     result_.status = refused;
-    if (refused != PlannerStatus::InvalidConfig && refused != PlannerStatus::InvalidTime) {
+    if (clock_advanced && state_known) {
       finishStep(substitute);
     } else {
-      // No model to roll out with, or no time to plan at: the braking command alone.
+      // No model to roll out with, no time to plan at, or no state to plan
+      // from: the braking command alone, the state held, no plan kept.
       result_.command = inputs_.template head<3>();
       for (int i = 0; i < N; ++i) result_.planned_inputs.col(i) = result_.command;
       for (int i = 0; i < N; ++i) result_.predicted_states.col(i) = substitute;
+      result_.min_clearance = clearance(substitute);  // −∞ where NaN (a refused configuration)
+      if (clock_advanced) plan_time_ = now_;
     }
     return refused;
   }
@@ -200,8 +212,10 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::stepLoaded(Scalar time,
       status = PlannerStatus::ObstacleRowsDropped;
     } else if (soft) {
       result_.fallback = Fallback::SoftRows;
-      status = inside ? PlannerStatus::InsideObstacle : PlannerStatus::ObstaclesSoftened;
+      status = PlannerStatus::ObstaclesSoftened;
     }
+    // Whatever the rows did, a vehicle inside a sphere is the news.
+    if (inside) status = PlannerStatus::InsideObstacle;
   } else {
     plan_clearance_.reset();
     const bool budget = qp == QpStatus::IterationLimit && remaining_ <= 0;

@@ -301,7 +301,11 @@ QpStatus QpCore<Scalar>::iterate() {
         lambda_[i] = Scalar(s) * (free_value - activeValue(c, s));
       }
       ldl_.solve(lambda_, lambda_);
-      if (!allFiniteEntries(lambda_, q)) return QpStatus::NumericalError;
+      if (!allFiniteEntries(lambda_, q)) {  // answer with the last dual iterate, λ*
+        primalFromMultipliers();
+        verify(false);
+        return QpStatus::NumericalError;
+      }
 
       // 2. Dual feasibility, relative to the multipliers' scale. A negative
       //    inequality multiplier: step from λ* towards λ until the first one
