@@ -380,6 +380,28 @@ TEST_CASE("exact map: limits keep the vertical component first", "[attitude_map]
   }
 }
 
+TEMPLATE_TEST_CASE("exact map: a saturated thrust never exceeds max_thrust, not by an ulp",
+                   "[attitude_map]", float, double) {
+  // At the cap |(h, v)| equals max_thrust only up to rounding; found by a
+  // random search with the default settings (a = (−30, −15, 7.5) in double).
+  const mpc::AttitudeThrustMap<TestType> map;
+  const TestType max_thrust = map.settings().max_thrust;
+  int saturated = 0;
+  for (int ix = -60; ix <= 60; ++ix) {
+    for (int iz = 0; iz <= 40; ++iz) {
+      const Eigen::Matrix<TestType, 3, 1> a(TestType(0.5) * TestType(ix),
+                                            TestType(0.25) * TestType(ix),
+                                            TestType(0.25) * TestType(iz));
+      mpc::AttitudeCommand<TestType> out;
+      map.exact(a, out);
+      saturated += out.limited;
+      INFO("a = " << a.transpose());
+      REQUIRE(out.thrust <= max_thrust);
+    }
+  }
+  CHECK(saturated > 1000);
+}
+
 TEST_CASE("exact map: thrust pointing down and below free fall", "[attitude_map]") {
   const auto s = testSettings();
   const mpc::AttitudeThrustMap<double> map(s);

@@ -311,6 +311,7 @@ TEST_CASE("planner: invalid configurations", "[planner][config]") {
       {"slack penalty 0", [](Config& c) { c.slack_penalty = 0.0; }, mpc::ConfigIssue::Fallbacks},
       {"slack weight < 0", [](Config& c) { c.slack_weight = -1.0; }, mpc::ConfigIssue::Fallbacks},
       {"braking time 0", [](Config& c) { c.braking_time = 0.0; }, mpc::ConfigIssue::Fallbacks},
+      {"braking time < 0", [](Config& c) { c.braking_time = -0.5; }, mpc::ConfigIssue::Fallbacks},
       {"max_refinements < 0", [](Config& c) { c.max_refinements = -1; },
        mpc::ConfigIssue::Fallbacks},
       // Q = S = 0 leaves H = 2R = diag(2e-13, 2, 2): condition 1e13, above the
@@ -322,6 +323,8 @@ TEST_CASE("planner: invalid configurations", "[planner][config]") {
          c.input_weight = Vector3(1e-13, 1.0, 1.0);
        },
        mpc::ConfigIssue::Hessian},
+      // The solver's condition limit judges the planner's H too.
+      {"max_condition 1", [](Config& c) { c.qp.max_condition = 1.0; }, mpc::ConfigIssue::Hessian},
   };
   for (const auto& bad : cases) {
     INFO(bad.what);
@@ -342,6 +345,8 @@ TEST_CASE("planner: invalid configurations", "[planner][config]") {
         CHECK(plantest::withinBounds<double>(planner->result().command, config.input_lower,
                                              config.input_upper));
       }
+      // Braking decelerates, whatever braking time the refused config holds.
+      for (int a = 0; a < 3; ++a) CHECK(planner->result().command(a) * start()(3 + a) <= 0.0);
     }
   }
 }
@@ -472,6 +477,41 @@ TEST_CASE("planner: inside a sphere under InfeasibleRows::Drop is InsideObstacle
     CHECK(planner->step(start(), lemniscateReference(k)) == mpc::PlannerStatus::InsideObstacle);
     CHECK(planner->result().fallback != mpc::Fallback::SoftRows);
     checkCommandSane(*planner, config);
+  }
+}
+
+TEST_CASE("planner: Success is never a plan that the clamp into the bounds moved into a sphere",
+          "[planner][status]") {
+  // QP tolerances of the bounds' own scale are valid (finite, > 0) but let
+  // the answer out of its bounds; the clamp then moves the plan. Found by an
+  // adversarial search: Success with min_clearance −0.16 before the fix.
+  for (const double tolerance : {1.0, 1e30}) {
+    CAPTURE(tolerance);
+    Config config;
+    config.qp.primal_tolerance = tolerance;
+    config.qp.dual_tolerance = tolerance;
+    auto planner = std::make_unique<mpc::Planner<10>>(config);
+    REQUIRE(planner->setupStatus() == mpc::PlannerSetupStatus::Success);
+    mpc::Obstacle<double> a;
+    a.centre = Vector3(0.3, 0, 0.2);
+    a.radius = 0.25;
+    mpc::Obstacle<double> b;
+    b.centre = Vector3(0.6, 0.2, 0.3);
+    b.radius = 0.2;
+    REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<double>>{a, b}) ==
+            mpc::PlannerSetupStatus::Success);
+    Vector6 x = (Vector6() << 0, 0, 0.2, 0, 0, 0).finished();
+    for (int k = 0; k < 6; ++k) {
+      Eigen::Matrix<double, 3, 10> ref;
+      mpc::sampleHorizon(mpc::Lemniscate<double>{}, 0.2 * k, 0.2, ref);
+      planner->step(0.2 * k, x, ref);
+      const auto& res = planner->result();
+      INFO("step " << k << ": " << mpc::toString(res.status) << ", min clearance "
+                   << res.min_clearance);
+      if (res.status == mpc::PlannerStatus::Success) CHECK(res.min_clearance >= -1e-7);
+      checkCommandSane(*planner, config);
+      x = mpc::stepModel<double>(x, res.command, 0.2);
+    }
   }
 }
 

@@ -265,6 +265,51 @@ TEST_CASE("QP trust: scale invariance (float)", "[qp][trust][scale][float]") {
   checkScaleInvariance<float>({1e-12, 1e-6, 1e6, 1e12}, {1e-10, 1e-5, 1e5, 1e10}, 1e6);
 }
 
+TEST_CASE("QP trust: a rescaled copy of an active row is not swapped back and forth",
+          "[qp][trust][scale][regression]") {
+  // Found by an adversarial scaling search: x₃ pinned at 0.156 by a bound and
+  // three rows that are one hyperplane at three scales, beside a row nearly
+  // parallel to them. Scaled, the rounding of x (x₀ − H⁻¹Nᵀλ cancels from
+  // about 10⁷ down to 0.16) made each copy violate the other by just over
+  // τp, and the dependent swap between them ran to the iteration limit.
+  constexpr double inf = std::numeric_limits<double>::infinity();
+  QpData<double> qp = qptest::emptyQp(3, 4);
+  qp.H << 1.4891815757652915, -1.0409362676227756, -0.027860894441376571,  //
+      -1.0409362676227756, 0.84428301593981914, 0.18403040062573423,       //
+      -0.027860894441376571, 0.18403040062573423, 0.23301003446877927;
+  qp.f << -0.72231752126328197, 1.41476542137839, -5946.0622443288185;
+  qp.lb << -inf, -0.82276320109734036, 0.15616974663798633;
+  qp.A << -9.3466720510418298e-08, 9.1720001635135821e-09, 100.00000007619374,  //
+      0, 0, -1,                                                                 //
+      0, 0, -10000,                                                             //
+      0, 0, 100;
+  qp.lA << 15.616974676296614, -0.15616974663798633, -1561.6974663798633, 15.616974663798633;
+  const Solved<> base = solveProblem(qp);
+  REQUIRE(base.status == QpStatus::Optimal);
+  REQUIRE(base.verdict.worst() <= 2);
+  struct Scaling {
+    double data;  ///< H and f
+    int row;      ///< −1: none
+    double side;  ///< that row and its sides
+  };
+  for (const Scaling scaling : {Scaling{1e-20, -1, 1}, Scaling{1e-10, -1, 1}, Scaling{1e10, -1, 1},
+                                Scaling{1e20, -1, 1}, Scaling{1, 1, 1e10}, Scaling{1, 1, 1e-10}}) {
+    CAPTURE(scaling.data, scaling.row, scaling.side);
+    QpData<double> scaled = qp;
+    scaled.H *= scaling.data;
+    scaled.f *= scaling.data;
+    if (scaling.row >= 0) {
+      scaled.A.row(scaling.row) *= scaling.side;
+      scaled.lA(scaling.row) *= scaling.side;
+    }
+    const Solved<> s = solveProblem(scaled);
+    CHECK(s.status == QpStatus::Optimal);
+    CHECK(s.verdict.worst() <= 2);
+    CHECK(s.info.iterations <= 10);
+    CHECK(relativeError(s.x, base.x) <= 1e-8);
+  }
+}
+
 TEST_CASE("QP trust: every exit leaves a finite x and a distinct status", "[qp][trust][limits]") {
   qptest::Rng rng(5);
   qptest::RandomQpOptions o;

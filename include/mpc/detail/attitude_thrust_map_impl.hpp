@@ -111,7 +111,8 @@ AttitudeMapStatus AttitudeThrustMap<Scalar>::exact(const Vector3& acceleration, 
   const Scalar xz = std::hypot(h_x, v);  // = T cos(phi)
   const Scalar pitch = std::atan2(h_x, v);
   const Scalar roll = std::atan2(-h_y, xz);
-  const Scalar thrust = std::hypot(xz, h_y);
+  // |(h, v)| at the cap is max_thrust only up to rounding: the last ulp is clamped.
+  const Scalar thrust = std::min(std::hypot(xz, h_y), max_t);
   fill(out, roll, pitch, yaw, thrust, limited);
   return limited ? AttitudeMapStatus::Limited : AttitudeMapStatus::Success;
 }

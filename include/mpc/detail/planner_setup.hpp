@@ -126,6 +126,7 @@ ConfigIssue Planner<N, Scalar, MaxObstacles, MaxRows>::factor() {
     return hessianEntry(static_cast<int>(i), static_cast<int>(j));
   };
   using Dense = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
+  qp_.settings = config_.qp;  // max_condition judges H here
   if (!succeeded(qp_.setHessian(Dense::NullaryExpr(qp_vars, qp_vars, entry)))) {
     return ConfigIssue::Hessian;
   }

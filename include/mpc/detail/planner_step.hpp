@@ -233,7 +233,7 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::stepLoaded(Scalar time,
     status = PlannerStatus::RowCapacityExceeded;
   result_.status = status;
   finishStep(x0);
-  return status;
+  return result_.status;
 }
 
 // Element-wise copy: compiles for any shape (3×N, 3N×1, fixed or dynamic);
@@ -379,12 +379,17 @@ void Planner<N, Scalar, MaxObstacles, MaxRows>::usePreviousPlan() {
   detail::shiftStages<input_size>(plan_inputs_, elapsed_stages_, N, inputs_);
 }
 
-// Braking: u = clamp(−v / braking_time) held over the horizon.
+// Braking: u = clamp(−v / braking_time) held over the horizon; with a
+// braking time a refused configuration made unusable, the default's.
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 void Planner<N, Scalar, MaxObstacles, MaxRows>::brake(const StateVector& state) {
   result_.fallback = Fallback::Braking;
+  const Scalar braking_time =
+      std::isfinite(config_.braking_time) && config_.braking_time > Scalar(0)
+          ? config_.braking_time
+          : Config{}.braking_time;
   const InputVector u =
-      detail::brakingInput(state, config_.braking_time, config_.input_lower, config_.input_upper);
+      detail::brakingInput(state, braking_time, config_.input_lower, config_.input_upper);
   for (int i = 0; i < N; ++i) inputs_.template segment<3>(3 * i) = u;
 }
 
@@ -407,6 +412,7 @@ void Planner<N, Scalar, MaxObstacles, MaxRows>::finishStep(const StateVector& x0
   // The refinement loop rolled out and measured these very inputs already.
   if (clamped) plan_clearance_.reset();
   if (!plan_clearance_) rollOut(x0, inputs_);
+  const bool remeasured = !plan_clearance_;
   // A finite state so large that the roll-out overflows (step() refuses
   // those whose free motion does): publish it held, never an infinite plan.
   // An overflow persists to the last state (p + hv + ½h²u and v + hu keep
@@ -418,6 +424,12 @@ void Planner<N, Scalar, MaxObstacles, MaxRows>::finishStep(const StateVector& x0
   for (int i = 0; i < N; ++i) result_.planned_inputs.col(i) = inputs_.template segment<3>(3 * i);
   result_.command = inputs_.template head<3>();
   result_.min_clearance = plan_clearance_ ? *plan_clearance_ : clearance(x0);
+  // A clean plan that the clamp moved into a sphere (a QP tolerance as loose
+  // as the bounds' scale lets the answer out of them) is clean no more.
+  if (remeasured && result_.status == PlannerStatus::Success &&
+      result_.min_clearance < -surfaceTolerance(-1)) {
+    result_.status = PlannerStatus::RefinementBudgetExhausted;
+  }
   previous_input_ = result_.command;
   last_num_rows_ = result_.num_rows;
   for (int k = 0; k < result_.num_rows; ++k) {

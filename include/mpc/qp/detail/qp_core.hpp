@@ -188,8 +188,12 @@ class QpCore {
   int updates_since_rebuild_ = 0;
   int degenerate_steps_ = 0;
   bool smallest_index_rule_ = false;  ///< Bland's rule against cycling
-  int wrong_sign_ = -1;               ///< working-set position of the worst wrong-signed multiplier
-  Scalar f_scale_ = Scalar(0);        ///< ‖f‖∞
+  /// The last change, when it was a swap of a dependent candidate for a
+  /// member (−1 otherwise): what left and what came in.
+  int swapped_out_ = -1;
+  int swapped_in_ = -1;
+  int wrong_sign_ = -1;         ///< working-set position of the worst wrong-signed multiplier
+  Scalar f_scale_ = Scalar(0);  ///< ‖f‖∞
 };
 
 // ---------------------------------------------------------------- views

@@ -273,6 +273,7 @@ QpStatus QpCore<Scalar>::iterate() {
   updates_since_rebuild_ = 0;
   degenerate_steps_ = 0;
   smallest_index_rule_ = false;
+  swapped_out_ = swapped_in_ = -1;
   std::fill(active_, active_ + n_ + max_m_, static_cast<signed char>(0));
   std::fill(aside_, aside_ + n_ + max_m_, static_cast<signed char>(0));
   std::fill(have_direction_, have_direction_ + cached_, static_cast<signed char>(0));
@@ -327,6 +328,7 @@ QpStatus QpCore<Scalar>::iterate() {
         }
       }
       if (blocking >= 0) {
+        swapped_out_ = swapped_in_ = -1;
         if (!countIteration()) return QpStatus::IterationLimit;
         noteStep(step);
         for (int i = 0; i < q; ++i) lambda_star_[i] += step * (lambda_[i] - lambda_star_[i]);
@@ -371,7 +373,10 @@ QpStatus QpCore<Scalar>::iterate() {
       if (!mostViolated(c, sign)) return unverified();
     }
     if (!countIteration()) return QpStatus::IterationLimit;
-    if (tryAdd(c, sign, Scalar(0))) continue;
+    if (tryAdd(c, sign, Scalar(0))) {
+      swapped_out_ = swapped_in_ = -1;
+      continue;
+    }
     // A pivot that looks dependent may be rounding accumulated over many
     // updates of the factor. Unless the constraints themselves confirm the
     // dependence, the factor is rebuilt from the Gram entries and c retried.
@@ -423,12 +428,26 @@ QpStatus QpCore<Scalar>::iterate() {
         }
         break;
       }
+      // The swap that would undo the last one: c left W for the candidate
+      // that would now leave, x unchanged in between. The two hold the same
+      // hyperplane up to rounding (a duplicated or scaled row), and each
+      // violates the other only by the rounding of x: c is set aside (the
+      // verification still judges it) rather than swapped back for ever.
+      if (c == swapped_out_ && ws_constraint_[leaving] == swapped_in_) {
+        aside_[c] = 1;
+        swapped_out_ = swapped_in_ = -1;
+        break;
+      }
       t = std::max(t, Scalar(0));
       noteStep(t);
       for (int i = 0; i < qq; ++i) lambda_star_[i] -= t * direction_[i];
+      swapped_out_ = ws_constraint_[leaving];
       removeAt(leaving);
       if (!countIteration()) return QpStatus::IterationLimit;
-      if (tryAdd(c, sign, t)) break;
+      if (tryAdd(c, sign, t)) {
+        swapped_in_ = c;
+        break;
+      }
     }
   }
 }
