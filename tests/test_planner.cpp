@@ -650,6 +650,26 @@ TEST_CASE("planner: previous-plan and braking fallbacks when the soft QP fails",
     CHECK(planner->result().fallback == mpc::Fallback::PreviousPlan);
     checkCommandSane(*planner, config);
   }
+  SECTION("braking under APS: from the measured velocity, not the fed one") {
+    // APS feeds its prediction (0.1 m off, under ē); the measured velocity
+    // differs by 1 m/s. Braking is for the vehicle as it is.
+    Config aps = config;
+    aps.aps_measured_near_obstacles = false;
+    aps.max_plan_reuse = 0;
+    auto braking = std::make_unique<Planner20>(aps);
+    REQUIRE(braking->step(x, ref) == mpc::PlannerStatus::Success);
+    REQUIRE(braking->setObstacles(std::vector<mpc::Obstacle<double>>{huge}) ==
+            mpc::PlannerSetupStatus::Success);
+    Vector6 measured = braking->result().predicted_states.col(0);
+    measured(0) += 0.1;
+    measured(3) += 1.0;
+    const auto status = braking->step(measured, lemniscateReference(1));
+    INFO("qp " << mpc::toString(braking->result().qp.status));
+    REQUIRE(!braking->result().smoothing.fed_measured);
+    CHECK((status == mpc::PlannerStatus::Braking || status == mpc::PlannerStatus::BudgetExhausted));
+    CHECK(braking->result().fallback == mpc::Fallback::Braking);
+    CHECK((braking->result().command - brakingCommand(measured, aps)).norm() < 1e-12);
+  }
   SECTION("braking via invalid input (always reachable)") {
     Vector6 bad = x;
     bad(0) = kNaN;
