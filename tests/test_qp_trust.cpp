@@ -310,6 +310,30 @@ TEST_CASE("QP trust: a rescaled copy of an active row is not swapped back and fo
   }
 }
 
+TEST_CASE("QP trust: three rescaled copies of a row do not go round either",
+          "[qp][trust][regression]") {
+  // Rows 1, 2 and 4 are x₀ ≥ c at three scales, with an equality row and
+  // x ≈ 10⁸ against H ≈ 10¹⁴: each copy swapped in for the next, round and
+  // round, until the iteration limit (before the copies were recognised).
+  constexpr double inf = std::numeric_limits<double>::infinity();
+  QpData<double> qp = qptest::emptyQp(2, 6);
+  qp.H << 0x1.03d94bb6c6cbfp+46, -0x1.36c9ec460c958p+46, -0x1.36c9ec460c958p+46,
+      0x1.77092c67b07fp+46;
+  qp.A << 0x1.c37278b43a28p-3, -0x1.5878b9f1cdafp-5, 0x1.5fe2928ae05a3p+0, 0x0p+0,
+      0x1.e07a8c1efffbfp+22, 0x0p+0, -0x1.a842debfa66f4p-3, -0x0p+0, 0x1.71cddc7cfa664p+6, 0x0p+0,
+      0x0p+0, 0x1p+0;
+  qp.f << 0x1.37cd56a3799b4p+64, 0x1.476e648f05a3cp+62;
+  qp.lb << -0x1.3de22d9400dp+1, -inf;
+  qp.ub << 0x1.77b0db9d07db4p+1, inf;
+  qp.lA << 0x1.109ddaed6deffp-4, 0x1.97a752814515dp-2, 0x1.16504fe95b242p+21, -0x1.eb80147900a52p-5,
+      0x1.ac69a0d79165ep+4, -0x1.086e0a66881e1p-4;
+  qp.uA << 0x1.109ddaed6deffp-4, inf, inf, inf, inf, inf;
+  const Solved<> s = solveProblem(qp);
+  CHECK(s.status == QpStatus::Optimal);
+  CHECK(s.verdict.worst() <= 2);
+  CHECK(s.info.iterations <= 20);
+}
+
 TEST_CASE("QP trust: every exit leaves a finite x and a distinct status", "[qp][trust][limits]") {
   qptest::Rng rng(5);
   qptest::RandomQpOptions o;

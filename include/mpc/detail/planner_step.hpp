@@ -224,7 +224,7 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::stepLoaded(Scalar time,
       ++plan_reuses_;
       status = budget ? PlannerStatus::BudgetExhausted : PlannerStatus::PreviousPlanUsed;
     } else {
-      brake(measured);  // the vehicle as it is, whatever APS fed the QP
+      brake(measured);   // the vehicle as it is, whatever APS fed the QP
       plan_reuses_ = 0;  // the braking plan is fresh
       status = budget ? PlannerStatus::BudgetExhausted : PlannerStatus::Braking;
     }

@@ -46,7 +46,11 @@ namespace mpc {
 /// The dual objective never decreases, so no phase one is needed. This is the
 /// scheme of Goldfarb–Idnani and of DAQP (Arnström et al., 2022). Where steps
 /// of length zero repeat (degenerate vertices), Bland's smallest-index rule
-/// picks the entering and leaving constraints, which rules out cycling.
+/// picks the entering and leaving constraints, which rules out cycling in
+/// exact arithmetic; copies of one hyperplane (rescaled rows, rows along a
+/// bound) that rounding makes violate each other are set aside when a run of
+/// dependent swaps would bring one back. The iteration limit stops any
+/// cycle rounding still makes.
 ///
 /// Verification. A candidate optimum is tested at the returned x with the
 /// exact formulas documented at QpStatus (every constraint, the working set's

@@ -109,6 +109,7 @@ class QpCore {
   void rowAxpy(int k, Scalar weight, Scalar* out) const;
   void rowMagnitudeAxpy(int k, Scalar weight, Scalar* out) const;  // out += weight·|a_k|
   void rowsTimes(const Scalar* v, Scalar* out) const;
+  bool parallel(int a, int b) const;  // normals of a and b parallel, either way, to √ε
 
   // ---- the active-set method
   bool isEquality(int c) const { return c < n_ ? lb_[c] == ub_[c] : la_[c - n_] == ua_[c - n_]; }
@@ -136,6 +137,13 @@ class QpCore {
   void setMultipliers();
   QpStatus iterate();
   QpStatus finish(QpStatus status);
+  void endSwapRun() {  // a change that moves x: the marks of the run are void
+    if (swapped_out_ == 0) return;
+    for (int c = 0; c < n_ + m_; ++c) {
+      if (aside_[c] < 0) aside_[c] = 0;
+    }
+    swapped_out_ = 0;
+  }
   bool countIteration() {  // info_.iterations counts the changes made, never more
     if (info_.iterations >= iteration_limit_) return false;
     ++info_.iterations;
@@ -188,10 +196,9 @@ class QpCore {
   int updates_since_rebuild_ = 0;
   int degenerate_steps_ = 0;
   bool smallest_index_rule_ = false;  ///< Bland's rule against cycling
-  /// The last change, when it was a swap of a dependent candidate for a
-  /// member (−1 otherwise): what left and what came in.
-  int swapped_out_ = -1;
-  int swapped_in_ = -1;
+  /// Constraints marked (aside_ = −1) as having left W in the current run
+  /// of dependent swaps, which keep x; 0: no run.
+  int swapped_out_ = 0;
   int wrong_sign_ = -1;         ///< working-set position of the worst wrong-signed multiplier
   Scalar f_scale_ = Scalar(0);  ///< ‖f‖∞
 };

@@ -129,7 +129,7 @@ bool QpCore<Scalar>::mostViolated(int& constraint, int& sign) {
   Scalar worst = Scalar(0);
   constraint = -1;
   auto consider = [&](int c, Scalar value, Scalar lower, Scalar upper) {
-    if (active_[c] != 0 || aside_[c] != 0) return;
+    if (active_[c] != 0 || aside_[c] > 0) return;
     if (smallest_index_rule_ && constraint >= 0) return;
     const Scalar norm = normalNorm(c);
     const Scalar below = lower - value;
@@ -273,7 +273,7 @@ QpStatus QpCore<Scalar>::iterate() {
   updates_since_rebuild_ = 0;
   degenerate_steps_ = 0;
   smallest_index_rule_ = false;
-  swapped_out_ = swapped_in_ = -1;
+  swapped_out_ = 0;
   std::fill(active_, active_ + n_ + max_m_, static_cast<signed char>(0));
   std::fill(aside_, aside_ + n_ + max_m_, static_cast<signed char>(0));
   std::fill(have_direction_, have_direction_ + cached_, static_cast<signed char>(0));
@@ -328,7 +328,7 @@ QpStatus QpCore<Scalar>::iterate() {
         }
       }
       if (blocking >= 0) {
-        swapped_out_ = swapped_in_ = -1;
+        endSwapRun();
         if (!countIteration()) return QpStatus::IterationLimit;
         noteStep(step);
         for (int i = 0; i < q; ++i) lambda_star_[i] += step * (lambda_[i] - lambda_star_[i]);
@@ -366,15 +366,19 @@ QpStatus QpCore<Scalar>::iterate() {
       // A multiplier of the wrong sign that the iteration's coarser test (one
       // scale for all) let through: its constraint leaves, the iteration goes on.
       if (wrong_sign_ >= 0) {
+        endSwapRun();
         if (!countIteration()) return QpStatus::IterationLimit;
         removeAt(wrong_sign_);
         continue;
       }
+      // What fails may be a constraint set aside: every one is looked at again.
+      std::fill(aside_, aside_ + n_ + m_, static_cast<signed char>(0));
+      swapped_out_ = 0;
       if (!mostViolated(c, sign)) return unverified();
     }
     if (!countIteration()) return QpStatus::IterationLimit;
     if (tryAdd(c, sign, Scalar(0))) {
-      swapped_out_ = swapped_in_ = -1;
+      endSwapRun();
       continue;
     }
     // A pivot that looks dependent may be rounding accumulated over many
@@ -428,26 +432,23 @@ QpStatus QpCore<Scalar>::iterate() {
         }
         break;
       }
-      // The swap that would undo the last one: c left W for the candidate
-      // that would now leave, x unchanged in between. The two hold the same
-      // hyperplane up to rounding (a duplicated or scaled row), and each
-      // violates the other only by the rounding of x: c is set aside (the
-      // verification still judges it) rather than swapped back for ever.
-      if (c == swapped_out_ && ws_constraint_[leaving] == swapped_in_) {
+      // A run of dependent swaps that would bring back a constraint it
+      // removed, for a copy of its hyperplane (a duplicated or rescaled row,
+      // a row along a bound), is going round: the copies violate each other
+      // only by the rounding of x. c is set aside (the verification still
+      // judges it, and a failed one brings it back) rather than swapped in.
+      if (aside_[c] < 0 && parallel(c, ws_constraint_[leaving])) {
         aside_[c] = 1;
-        swapped_out_ = swapped_in_ = -1;
         break;
       }
       t = std::max(t, Scalar(0));
       noteStep(t);
       for (int i = 0; i < qq; ++i) lambda_star_[i] -= t * direction_[i];
-      swapped_out_ = ws_constraint_[leaving];
+      aside_[ws_constraint_[leaving]] = -1;
+      ++swapped_out_;
       removeAt(leaving);
       if (!countIteration()) return QpStatus::IterationLimit;
-      if (tryAdd(c, sign, t)) {
-        swapped_in_ = c;
-        break;
-      }
+      if (tryAdd(c, sign, t)) break;
     }
   }
 }

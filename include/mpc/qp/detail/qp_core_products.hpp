@@ -164,6 +164,30 @@ Scalar QpCore<Scalar>::rowDot(int k, const Scalar* v) const {
   return sum;
 }
 
+// Copies of one hyperplane, as duplicated or rescaled rows and rows along a
+// bound are: |cos| of their normals' angle within √ε of 1. Entries are
+// divided by the norms first, so that no product overflows.
+template <typename Scalar>
+bool QpCore<Scalar>::parallel(int a, int b) const {
+  if (a < n_ && b < n_) return false;  // two bounds are on two variables
+  const auto entry = [&](int k, int j) {
+    return rows_.data[k * rows_.row_stride + j * rows_.col_stride];
+  };
+  Scalar cosine = Scalar(0);
+  if (a < n_ || b < n_) {
+    const int bound = a < n_ ? a : b;
+    const int k = (a < n_ ? b : a) - n_;
+    if (bound < row_end_[k]) cosine = entry(k, bound) / row_norm_[k];
+  } else {
+    const int k = a - n_;
+    const int l = b - n_;
+    const int end = std::min(row_end_[k], row_end_[l]);
+    for (int j = 0; j < end; ++j)
+      cosine += (entry(k, j) / row_norm_[k]) * (entry(l, j) / row_norm_[l]);
+  }
+  return std::abs(cosine) >= Scalar(1) - std::sqrt(std::numeric_limits<Scalar>::epsilon());
+}
+
 template <typename Scalar>
 Scalar QpCore<Scalar>::rowMagnitude(int k, const Scalar* v) const {
   const Scalar* row = rows_.data + k * rows_.row_stride;
