@@ -39,9 +39,9 @@ struct PlannerConfig {
   // -- obstacles (eq. 12–15)
   ObstacleRowPolicy row_policy = ObstacleRowPolicy::EveryCollision;
   /// A previous-plan sample gets a row when within radius + margin of the
-  /// centre (with continuous_clearance, the inflated radius R of obstacles.hpp). A margin > 0 keeps
-  /// the row for a sample the last plan left on the tangent plane (d = r ± 1e-9), which would
-  /// otherwise chatter.
+  /// centre (with continuous_clearance, the inflated radius R of
+  /// obstacles.hpp). A margin > 0 keeps the row for a sample the last plan
+  /// left on the tangent plane (d = r ± 1e-9), which would otherwise chatter.
   Scalar activation_margin = Scalar(0.05);
   /// Extra solves allowed per step to add rows for plan samples that the
   /// first solve leaves inside a sphere (exact distance, not the linearisation).

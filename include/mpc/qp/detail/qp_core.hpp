@@ -137,7 +137,7 @@ class QpCore {
   void setMultipliers();
   QpStatus iterate();
   QpStatus finish(QpStatus status);
-  void endSwapRun() {  // a change that moves x: the marks of the run are void
+  void endSwapRun() {  // any change but a dependent swap ends the run and its marks
     if (swapped_out_ == 0) return;
     for (int c = 0; c < n_ + m_; ++c) {
       if (aside_[c] < 0) aside_[c] = 0;
@@ -196,8 +196,8 @@ class QpCore {
   int updates_since_rebuild_ = 0;
   int degenerate_steps_ = 0;
   bool smallest_index_rule_ = false;  ///< Bland's rule against cycling
-  /// Constraints marked (aside_ = −1) as having left W in the current run
-  /// of dependent swaps, which keep x; 0: no run.
+  /// How many constraints are marked (aside_ = −1) as having left W in the
+  /// current run of dependent swaps (no other change between them); 0: none.
   int swapped_out_ = 0;
   int wrong_sign_ = -1;         ///< working-set position of the worst wrong-signed multiplier
   Scalar f_scale_ = Scalar(0);  ///< ‖f‖∞
