@@ -300,7 +300,8 @@ inline bool fallbackMatches(mpc::PlannerStatus s, mpc::Fallback f) {
   switch (s) {
     case S::Success: case S::RefinementBudgetExhausted: case S::RowCapacityExceeded:
       return f == F::None;
-    case S::ObstaclesSoftened: case S::InsideObstacle: return f == F::SoftRows;
+    case S::ObstaclesSoftened: return f == F::SoftRows;
+    case S::InsideObstacle: return f == F::SoftRows || f == F::None || f == F::DroppedRows;
     case S::ObstacleRowsDropped: return f == F::DroppedRows;
     case S::PreviousPlanUsed: return f == F::PreviousPlan;
     case S::BudgetExhausted: return f == F::PreviousPlan || f == F::Braking;

@@ -133,9 +133,11 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::stepLoaded(Scalar time,
     const bool state_known = measured.allFinite() || has_plan_;
     StateVector substitute = measured;
     if (!measured.allFinite()) {
-      substitute = !has_plan_       ? StateVector::Zero()
-                   : clock_advanced ? planAt(elapsed_stages_, elapsed_fraction_)
-                                    : StateVector(plan_states_.col(0));
+      substitute = has_plan_ ? StateVector(plan_states_.col(0)) : StateVector::Zero();
+      if (has_plan_ && clock_advanced) {
+        const StateVector now = planAt(elapsed_stages_, elapsed_fraction_);
+        if (now.allFinite()) substitute = now;  // a huge plan read on can overflow
+      }
     }
     result_.smoothing = SmoothingDecision<Scalar>{};
     result_.smoothing.fed_state = substitute;
