@@ -590,6 +590,115 @@ TEST_CASE("planner: a collision seen one sample ahead at speed falls back to sof
   }
 }
 
+namespace {
+
+// The unit normal of row k of the last hard QP: its entries on the first
+// input are n·φ with φ > 0 (a sample-i row, i ≥ 1, reaches input 0).
+Vector3 rowNormal(const Planner20& planner, int k) {
+  const auto qp = planner.lastQp();
+  return Vector3(qp.rows(k, 0), qp.rows(k, 1), qp.rows(k, 2)).normalized();
+}
+
+// Rows of `obstacle` in the last hard QP whose normals point against each other.
+int opposedRowPairs(const Planner20& planner, int obstacle) {
+  const auto& res = planner.result();
+  int opposed = 0;
+  for (int a = 0; a < res.num_rows; ++a) {
+    for (int b = a + 1; b < res.num_rows; ++b) {
+      if (res.rows[static_cast<std::size_t>(a)].obstacle != obstacle ||
+          res.rows[static_cast<std::size_t>(b)].obstacle != obstacle) {
+        continue;
+      }
+      opposed += rowNormal(planner, a).dot(rowNormal(planner, b)) < 0.0;
+    }
+  }
+  return opposed;
+}
+
+// The step's hard QP alone gave a plan outside every sphere.
+void checkHardAndClean(const Planner20& planner, mpc::PlannerStatus status) {
+  const auto& res = planner.result();
+  INFO("status " << mpc::toString(status) << ", rows " << res.num_rows << ", solves "
+                 << res.qp_solves << ", min clearance " << res.min_clearance);
+  CHECK(status == mpc::PlannerStatus::Success);
+  CHECK(res.hard_qp == mpc::QpStatus::Optimal);
+  CHECK(res.soft_qp == mpc::QpStatus::NotRun);
+  CHECK(res.min_clearance >= -1e-6);
+}
+
+}  // namespace
+
+TEST_CASE("planner: a pass through a sphere goes round it on one side", "[planner][obstacles]") {
+  // From rest, the reference runs straight through a sphere's centre, and the
+  // first plan follows it. Rows linearised at each sample's own nearest point
+  // turn with the path: those before the centre push back, those after it
+  // forward, which |u| ≤ 1 cannot meet (softened, or refinements that end
+  // with the plan through the centre). A pass's rows share one side; through
+  // the centre itself, sideways. Also 2 cm off the centre, and in closed loop.
+  for (const double offset : {0.0, 0.02}) {
+    for (const double speed : {0.5, 0.8, 1.2}) {
+      CAPTURE(offset, speed);
+      auto planner = std::make_unique<Planner20>();
+      const Config config = planner->config();
+      mpc::Obstacle<double> sphere;
+      sphere.centre = Vector3(1.6, offset, 1);
+      sphere.radius = 0.25;
+      REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<double>>{sphere}) ==
+              mpc::PlannerSetupStatus::Success);
+      const Vector3 start(0, 0, 1);
+      const Vector3 velocity(speed, 0, 0);
+      Vector6 x = (Vector6() << start, Vector3::Zero()).finished();
+      const auto status = planner->step(x, plantest::straightReference<kN>(start, velocity, 0.2));
+      const auto& res = planner->result();
+      checkHardAndClean(*planner, status);
+      CHECK(res.num_rows >= 1);
+      CHECK(opposedRowPairs(*planner, 0) == 0);
+      double closest = std::numeric_limits<double>::infinity();
+      for (int k = 1; k <= 30; ++k) {
+        for (int s = 1; s <= 10; ++s) {
+          const Vector6 between = plantest::integrate<double>(x, res.command, 0.02 * s);
+          closest = std::min(closest, (between.head<3>() - sphere.centre).norm());
+        }
+        x = plantest::integrate<double>(x, res.command, 0.2);
+        planner->step(x, plantest::straightReference<kN>(start, velocity, 0.2, 0.2 * k));
+        checkCommandSane(*planner, config);
+      }
+      CHECK(closest >= sphere.radius);
+      CHECK(x(0) > sphere.centre(0) + sphere.radius);  // past it, not stopped before it
+    }
+  }
+}
+
+TEST_CASE("planner: a pass through two overlapping spheres goes round both on one side",
+          "[planner][obstacles]") {
+  // Two spheres overlap across the reference, which runs through their
+  // overlap. Each pass alone would push away from its own sphere's centre,
+  // towards the other sphere: no point is beyond both tangent planes. The
+  // second pass takes the first one's side.
+  auto planner = std::make_unique<Planner20>();
+  const Config config = planner->config();
+  mpc::Obstacle<double> left, right;
+  left.centre = Vector3(1.6, 0.13, 1);
+  right.centre = Vector3(1.6, -0.13, 1);
+  left.radius = right.radius = 0.2;
+  REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<double>>{left, right}) ==
+          mpc::PlannerSetupStatus::Success);
+  const Vector6 x = (Vector6() << 0, 0.01, 1, 0, 0, 0).finished();
+  const auto status = planner->step(
+      x, plantest::straightReference<kN>(Vector3(0, 0.01, 1), Vector3(0.8, 0, 0), 0.2));
+  const auto& res = planner->result();
+  checkHardAndClean(*planner, status);
+  int rows_of[2] = {0, 0};
+  for (int k = 0; k < res.num_rows; ++k) ++rows_of[res.rows[static_cast<std::size_t>(k)].obstacle];
+  REQUIRE(rows_of[0] >= 1);
+  REQUIRE(rows_of[1] >= 1);
+  for (int a = 0; a < res.num_rows; ++a) {
+    for (int b = a + 1; b < res.num_rows; ++b)
+      CHECK(rowNormal(*planner, a).dot(rowNormal(*planner, b)) > 0.0);
+  }
+  checkCommandSane(*planner, config);
+}
+
 TEST_CASE("planner: previous-plan and braking fallbacks when the soft QP fails",
           "[planner][fallback]") {
   // The soft QP cannot fail on a sane problem. A vehicle inside a 1 km sphere

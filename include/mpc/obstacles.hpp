@@ -71,6 +71,16 @@ bool isValid(const Obstacle<Scalar>& obstacle) {
          (!obstacle.time || std::isfinite(*obstacle.time));
 }
 
+namespace detail {
+/// Whether a vector of this length, at the scale of `centre`, is too short to
+/// have a direction: below about 10⁷ units of rounding in double (10 in
+/// float) its direction is rounding noise. True for NaN.
+template <typename Scalar>
+bool directionless(Scalar length, const Position<Scalar>& centre) {
+  return !(length > byPrecision<Scalar>(1e-9, 1e-6) * (Scalar(1) + safeNorm(centre)));
+}
+}  // namespace detail
+
 /// Outward unit normal of the tangent plane through the point of the sphere
 /// nearest to `point` (eq. 15: v = ŷ − O, normalised). The row nᵀ(y − O) ≥ r
 /// equals the paper's vᵀy ≥ r·d − d² + vᵀŷ divided by d, and since ‖y − O‖ ≥
@@ -82,16 +92,13 @@ Scalar tangentNormal(const Position<Scalar>& point, const Position<Scalar>& cent
                      const Position<Scalar>& fallback, Position<Scalar>& normal) {
   const Position<Scalar> offset = point - centre;
   const Scalar distance = detail::safeNorm(offset);
-  // Below this the direction is rounding noise, relative to the scale of the
-  // problem (about 10⁷ units of rounding in double, 10 in float).
-  const Scalar tiny =
-      detail::byPrecision<Scalar>(1e-9, 1e-6) * (Scalar(1) + detail::safeNorm(centre));
-  if (distance > tiny) {
+  if (!detail::directionless(distance, centre)) {
     normal = offset / distance;
   } else {
     const Scalar fallback_norm = detail::safeNorm(fallback);
-    normal = fallback_norm > tiny ? Position<Scalar>(fallback / fallback_norm)
-                                  : Position<Scalar>::UnitZ();
+    normal = !detail::directionless(fallback_norm, centre)
+                 ? Position<Scalar>(fallback / fallback_norm)
+                 : Position<Scalar>::UnitZ();
   }
   return distance;
 }

@@ -91,24 +91,39 @@ Scalar Planner<N, Scalar, MaxObstacles, MaxRows>::neighbourChord(int obstacle, i
   return chord;
 }
 
-// Where to linearise the row of a sample the plan puts too close: the point
-// of its two chords (relative to the moving centre) nearest the centre, at the
-// sample's time. A pass through a sphere then gets rows that all push the
-// same way, sideways, where its own samples' offsets would push the samples
-// before the centre back and those after it forward (often infeasible).
+// Where to linearise the rows of a pass, the steps first … last of the plan
+// that enter one sphere: the point of their chords (relative to the moving
+// centre) nearest the centre, as an offset from it. Every row of the pass
+// takes it, so all push the same way, sideways; rows at each sample's own
+// nearest point turn with the path through the sphere, and those before the
+// centre push back while those after it push forward (often infeasible). A
+// pass through the centre itself has no side: it goes round horizontally
+// across its chord there (across x for a vertical chord).
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 template <typename Positions>
-Position<Scalar> Planner<N, Scalar, MaxObstacles, MaxRows>::passPoint(
-    int obstacle, int sample, const Positions& position) const {
+Position<Scalar> Planner<N, Scalar, MaxObstacles, MaxRows>::passOffset(
+    int obstacle, int first, int last, const Positions& position) const {
   const auto relative = [&](int j) -> Position<Scalar> {
     return position(j) - centreAt(obstacle, j);
   };
-  Position<Scalar> nearest = detail::closestToOrigin(relative(sample - 1), relative(sample));
-  if (sample < N) {
-    const Position<Scalar> after = detail::closestToOrigin(relative(sample), relative(sample + 1));
-    if (detail::safeNorm(after) < detail::safeNorm(nearest)) nearest = after;
+  Position<Scalar> nearest = detail::closestToOrigin(relative(first - 1), relative(first));
+  Position<Scalar> chord = relative(first) - relative(first - 1);
+  for (int i = first + 1; i <= last; ++i) {
+    const Position<Scalar> point = detail::closestToOrigin(relative(i - 1), relative(i));
+    if (detail::safeNorm(point) < detail::safeNorm(nearest)) {
+      nearest = point;
+      chord = relative(i) - relative(i - 1);
+    }
   }
-  return centreAt(obstacle, sample) + nearest;
+  const Position<Scalar> centre = centreAt(obstacle, first);
+  if (!detail::directionless(detail::safeNorm(nearest), centre)) return nearest;
+  Position<Scalar> side(-chord(1), chord(0), Scalar(0));  // ẑ × chord
+  if (detail::directionless(detail::safeNorm(side), centre)) {
+    side = Position<Scalar>(Scalar(0), -chord(2), chord(1));  // x̂ × chord
+  }
+  const Scalar length = detail::safeNorm(side);
+  if (detail::directionless(length, centre)) return nearest;  // no chord: addRow's fallback
+  return side * ((Scalar(1) + detail::safeNorm(centre)) / length);
 }
 
 // Lower bound on the plan's distance to the obstacle over the step that ends
@@ -218,39 +233,69 @@ void Planner<N, Scalar, MaxObstacles, MaxRows>::collectRows(const StateVector& x
   }
 }
 
-// Rows for the current plan where it enters a sphere, linearised there,
-// earliest first: at each sample inside; with continuous clearance, for each
-// step whose path may enter, at those of its samples closer than the radius
-// their rows enforce (one of them is, or the chord bound would hold; sample
-// 0, the start, is fixed). Returns how many were added.
+// Rows for the current plan where it enters a sphere, earliest first: at
+// each sample inside, linearised there; with continuous clearance, for each
+// pass (consecutive steps whose path may enter), at those of its samples and
+// the one before closer than the radius their rows enforce (one of them is,
+// or the chord bound would hold; sample 0, the start, is fixed), linearised
+// at the pass's nearest point (passOffset), or on the side of an overlapping
+// sphere's pass. Returns how many were added.
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 int Planner<N, Scalar, MaxObstacles, MaxRows>::addRowsForIntrusions(const StateVector& x0) {
   const auto position = [&](int j) -> Position<Scalar> {
     return j == 0 ? Position<Scalar>(x0.template head<3>())
                   : Position<Scalar>(result_.predicted_states.col(j - 1).template head<3>());
   };
-  std::array<int, static_cast<std::size_t>(MaxObstacles)> last_row{};  // sample; 0: none
+  const auto enters = [&](int o, int i) {
+    const Scalar tolerance = surfaceTolerance(o);
+    return config_.continuous_clearance ? segmentClearance(o, i, x0) < -tolerance
+                                        : obstacles_[static_cast<std::size_t>(o)].radius -
+                                                  detail::safeNorm(position(i) - centreAt(o, i)) >
+                                              tolerance;
+  };
+  constexpr auto count = static_cast<std::size_t>(MaxObstacles);
+  std::array<int, count> last_row{};  // sample; 0: none
+  std::array<int, count> pass_end{};  // the last step of the current pass; 0: none
+  std::array<Position<Scalar>, count> pass_offset{};
   int added = 0;
   for (int i = 1; i <= N; ++i) {
     for (int o = 0; o < num_obstacles_; ++o) {
-      const Scalar tolerance = surfaceTolerance(o);
-      const bool enters = config_.continuous_clearance
-                              ? segmentClearance(o, i, x0) < -tolerance
-                              : obstacles_[static_cast<std::size_t>(o)].radius -
-                                        detail::safeNorm(position(i) - centreAt(o, i)) >
-                                    tolerance;
-      if (!enters) continue;
+      const auto slot = static_cast<std::size_t>(o);
+      if (i > pass_end[slot]) {
+        if (!enters(o, i)) continue;
+        int end = i;
+        if (config_.continuous_clearance) {
+          while (end < N && enters(o, end + 1)) ++end;
+          pass_offset[slot] = passOffset(o, i, end, position);
+          // Spheres that overlap as their rows enforce them leave no way
+          // between them: a pass that meets another's still under way goes
+          // round on the same side (rows pushing towards each other would
+          // make the QP infeasible).
+          const Scalar radius = rowRadius(o, neighbourChord(o, i, position));
+          for (int other = 0; other < num_obstacles_; ++other) {
+            const auto at = static_cast<std::size_t>(other);
+            if (other == o || pass_end[at] == 0 || pass_end[at] < i - 1) continue;
+            const Scalar reach = radius + rowRadius(other, neighbourChord(other, i, position));
+            if (detail::safeNorm(centreAt(o, i) - centreAt(other, i)) < reach) {
+              pass_offset[slot] = pass_offset[at];
+              break;
+            }
+          }
+        }
+        pass_end[slot] = end;
+      }
       const int first = config_.continuous_clearance ? std::max(i - 1, 1) : i;
-      for (int j = std::max(first, last_row[static_cast<std::size_t>(o)] + 1); j <= i; ++j) {
+      for (int j = std::max(first, last_row[slot] + 1); j <= i; ++j) {
         const Scalar radius = rowRadius(o, neighbourChord(o, j, position));
         if (config_.continuous_clearance &&
             detail::safeNorm(position(j) - centreAt(o, j)) >= radius) {
           continue;
         }
-        const Position<Scalar> point =
-            config_.continuous_clearance ? passPoint(o, j, position) : position(j);
+        const Position<Scalar> point = config_.continuous_clearance
+                                           ? Position<Scalar>(centreAt(o, j) + pass_offset[slot])
+                                           : position(j);
         if (!addRow(o, j, point, radius, x0)) return added;
-        last_row[static_cast<std::size_t>(o)] = j;
+        last_row[slot] = j;
         ++added;
       }
     }
