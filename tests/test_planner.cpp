@@ -634,37 +634,42 @@ TEST_CASE("planner: a pass through a sphere goes round it on one side", "[planne
   // turn with the path: those before the centre push back, those after it
   // forward, which |u| ≤ 1 cannot meet (softened, or refinements that end
   // with the plan through the centre). A pass's rows share one side; through
-  // the centre itself, sideways. Also 2 cm off the centre, and in closed loop.
-  for (const double offset : {0.0, 0.02}) {
-    for (const double speed : {0.5, 0.8, 1.2}) {
-      CAPTURE(offset, speed);
-      auto planner = std::make_unique<Planner20>();
-      const Config config = planner->config();
-      mpc::Obstacle<double> sphere;
-      sphere.centre = Vector3(1.6, offset, 1);
-      sphere.radius = 0.25;
-      REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<double>>{sphere}) ==
-              mpc::PlannerSetupStatus::Success);
-      const Vector3 start(0, 0, 1);
-      const Vector3 velocity(speed, 0, 0);
-      Vector6 x = (Vector6() << start, Vector3::Zero()).finished();
-      const auto status = planner->step(x, plantest::straightReference<kN>(start, velocity, 0.2));
-      const auto& res = planner->result();
-      checkHardAndClean(*planner, status);
-      CHECK(res.num_rows >= 1);
-      CHECK(opposedRowPairs(*planner, 0) == 0);
-      double closest = std::numeric_limits<double>::infinity();
-      for (int k = 1; k <= 30; ++k) {
-        for (int s = 1; s <= 10; ++s) {
-          const Vector6 between = plantest::integrate<double>(x, res.command, 0.02 * s);
-          closest = std::min(closest, (between.head<3>() - sphere.centre).norm());
+  // the centre itself, sideways. Also 2 cm off the centre, with samples-only
+  // clearance (the flown path is then checked at the samples), and in closed
+  // loop.
+  for (const bool continuous : {true, false}) {
+    for (const double offset : {0.0, 0.02}) {
+      for (const double speed : {0.5, 0.8, 1.2}) {
+        CAPTURE(continuous, offset, speed);
+        Config config;
+        config.continuous_clearance = continuous;
+        auto planner = std::make_unique<Planner20>(config);
+        mpc::Obstacle<double> sphere;
+        sphere.centre = Vector3(1.6, offset, 1);
+        sphere.radius = 0.25;
+        REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<double>>{sphere}) ==
+                mpc::PlannerSetupStatus::Success);
+        const Vector3 start(0, 0, 1);
+        const Vector3 velocity(speed, 0, 0);
+        Vector6 x = (Vector6() << start, Vector3::Zero()).finished();
+        const auto status = planner->step(x, plantest::straightReference<kN>(start, velocity, 0.2));
+        const auto& res = planner->result();
+        checkHardAndClean(*planner, status);
+        CHECK(res.num_rows >= 1);
+        CHECK(opposedRowPairs(*planner, 0) == 0);
+        double closest = std::numeric_limits<double>::infinity();
+        for (int k = 1; k <= 30; ++k) {
+          for (int s = continuous ? 1 : 10; s <= 10; ++s) {
+            const Vector6 between = plantest::integrate<double>(x, res.command, 0.02 * s);
+            closest = std::min(closest, (between.head<3>() - sphere.centre).norm());
+          }
+          x = plantest::integrate<double>(x, res.command, 0.2);
+          planner->step(x, plantest::straightReference<kN>(start, velocity, 0.2, 0.2 * k));
+          checkCommandSane(*planner, config);
         }
-        x = plantest::integrate<double>(x, res.command, 0.2);
-        planner->step(x, plantest::straightReference<kN>(start, velocity, 0.2, 0.2 * k));
-        checkCommandSane(*planner, config);
+        CHECK(closest >= sphere.radius);
+        CHECK(x(0) > sphere.centre(0) + sphere.radius);  // past it, not stopped before it
       }
-      CHECK(closest >= sphere.radius);
-      CHECK(x(0) > sphere.centre(0) + sphere.radius);  // past it, not stopped before it
     }
   }
 }

@@ -92,8 +92,9 @@ Scalar Planner<N, Scalar, MaxObstacles, MaxRows>::neighbourChord(int obstacle, i
 }
 
 // Where to linearise the rows of a pass, the steps first … last of the plan
-// that enter one sphere: the point of their chords (relative to the moving
-// centre) nearest the centre, as an offset from it. Every row of the pass
+// that enter one sphere: the point of its chords nearest the centre (with
+// samples only, the pass's samples are inside, and the chord out of the last
+// one counts too), relative to the moving centre. Every row of the pass
 // takes it, so all push the same way, sideways; rows at each sample's own
 // nearest point turn with the path through the sphere, and those before the
 // centre push back while those after it push forward (often infeasible). A
@@ -106,6 +107,7 @@ Position<Scalar> Planner<N, Scalar, MaxObstacles, MaxRows>::passOffset(
   const auto relative = [&](int j) -> Position<Scalar> {
     return position(j) - centreAt(obstacle, j);
   };
+  if (!config_.continuous_clearance && last < N) ++last;
   Position<Scalar> nearest = detail::closestToOrigin(relative(first - 1), relative(first));
   Position<Scalar> chord = relative(first) - relative(first - 1);
   for (int i = first + 1; i <= last; ++i) {
@@ -233,13 +235,14 @@ void Planner<N, Scalar, MaxObstacles, MaxRows>::collectRows(const StateVector& x
   }
 }
 
-// Rows for the current plan where it enters a sphere, earliest first: at
-// each sample inside, linearised there; with continuous clearance, for each
-// pass (consecutive steps whose path may enter), at those of its samples and
-// the one before closer than the radius their rows enforce (one of them is,
-// or the chord bound would hold; sample 0, the start, is fixed), linearised
-// at the pass's nearest point (passOffset), or on the side of an overlapping
-// sphere's pass. Returns how many were added.
+// Rows for the current plan where it enters a sphere, earliest first, for
+// each pass (consecutive steps whose sample is inside, or with continuous
+// clearance whose path may enter): at its samples inside, and with
+// continuous clearance the one before, those closer than the radius their
+// rows enforce (one of them is, or the chord bound would hold; sample 0, the
+// start, is fixed). A pass's rows are linearised at its nearest point
+// (passOffset), or on the side of an overlapping sphere's pass still under
+// way. Returns how many were added.
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 int Planner<N, Scalar, MaxObstacles, MaxRows>::addRowsForIntrusions(const StateVector& x0) {
   const auto position = [&](int j) -> Position<Scalar> {
@@ -264,22 +267,20 @@ int Planner<N, Scalar, MaxObstacles, MaxRows>::addRowsForIntrusions(const StateV
       if (i > pass_end[slot]) {
         if (!enters(o, i)) continue;
         int end = i;
-        if (config_.continuous_clearance) {
-          while (end < N && enters(o, end + 1)) ++end;
-          pass_offset[slot] = passOffset(o, i, end, position);
-          // Spheres that overlap as their rows enforce them leave no way
-          // between them: a pass that meets another's still under way goes
-          // round on the same side (rows pushing towards each other would
-          // make the QP infeasible).
-          const Scalar radius = rowRadius(o, neighbourChord(o, i, position));
-          for (int other = 0; other < num_obstacles_; ++other) {
-            const auto at = static_cast<std::size_t>(other);
-            if (other == o || pass_end[at] == 0 || pass_end[at] < i - 1) continue;
-            const Scalar reach = radius + rowRadius(other, neighbourChord(other, i, position));
-            if (detail::safeNorm(centreAt(o, i) - centreAt(other, i)) < reach) {
-              pass_offset[slot] = pass_offset[at];
-              break;
-            }
+        while (end < N && enters(o, end + 1)) ++end;
+        pass_offset[slot] = passOffset(o, i, end, position);
+        // Spheres that overlap as their rows enforce them leave no way
+        // between them: a pass that meets another's still under way goes
+        // round on the same side (rows pushing towards each other would
+        // make the QP infeasible).
+        const Scalar radius = rowRadius(o, neighbourChord(o, i, position));
+        for (int other = 0; other < num_obstacles_; ++other) {
+          const auto at = static_cast<std::size_t>(other);
+          if (other == o || pass_end[at] == 0 || pass_end[at] < i - 1) continue;
+          const Scalar reach = radius + rowRadius(other, neighbourChord(other, i, position));
+          if (detail::safeNorm(centreAt(o, i) - centreAt(other, i)) < reach) {
+            pass_offset[slot] = pass_offset[at];
+            break;
           }
         }
         pass_end[slot] = end;
@@ -291,9 +292,7 @@ int Planner<N, Scalar, MaxObstacles, MaxRows>::addRowsForIntrusions(const StateV
             detail::safeNorm(position(j) - centreAt(o, j)) >= radius) {
           continue;
         }
-        const Position<Scalar> point = config_.continuous_clearance
-                                           ? Position<Scalar>(centreAt(o, j) + pass_offset[slot])
-                                           : position(j);
+        const Position<Scalar> point = centreAt(o, j) + pass_offset[slot];
         if (!addRow(o, j, point, radius, x0)) return added;
         last_row[slot] = j;
         ++added;
