@@ -704,6 +704,42 @@ TEST_CASE("planner: a pass through two overlapping spheres goes round both on on
   checkCommandSane(*planner, config);
 }
 
+TEST_CASE("planner: a reference along the inside of a sphere is flown along its surface",
+          "[planner][obstacles]") {
+  // A circle of radius 2 m inside a sphere of radius 2.2 m, at 2 m/s, from
+  // rest outside it: every pass only grazes the sphere, and each row at its
+  // own sample's point lets the plan follow the surface. One plane for a
+  // whole pass would push the plan off it: softened steps, and the flown path
+  // 0.2 m inside.
+  auto planner = std::make_unique<Planner20>();
+  const Config config = planner->config();
+  mpc::Obstacle<double> sphere;
+  sphere.centre = Vector3(0, 0, 1);
+  sphere.radius = 2.2;
+  REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<double>>{sphere}) ==
+          mpc::PlannerSetupStatus::Success);
+  Vector6 x = (Vector6() << 3, 0, 1, 0, 0, 0).finished();
+  int clean = 0;
+  double closest = std::numeric_limits<double>::infinity();
+  for (int k = 0; k < 100; ++k) {
+    Eigen::Matrix<double, 3, kN> reference;
+    for (int j = 0; j < kN; ++j) {
+      const double t = 0.2 * (k + j + 1);
+      reference.col(j) = Vector3(2 * std::cos(t), 2 * std::sin(t), 1);
+    }
+    clean += planner->step(x, reference) == mpc::PlannerStatus::Success;
+    checkCommandSane(*planner, config);
+    const Vector3 u = planner->result().command;
+    for (int s = 1; s <= 10; ++s) {
+      const Vector6 between = plantest::integrate<double>(x, u, 0.02 * s);
+      closest = std::min(closest, (between.head<3>() - sphere.centre).norm());
+    }
+    x = plantest::integrate<double>(x, u, 0.2);
+  }
+  CHECK(clean >= 95);
+  CHECK(closest >= sphere.radius - 1e-3);
+}
+
 TEST_CASE("planner: previous-plan and braking fallbacks when the soft QP fails",
           "[planner][fallback]") {
   // The soft QP cannot fail on a sane problem. A vehicle inside a 1 km sphere

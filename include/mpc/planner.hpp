@@ -191,6 +191,10 @@ class Planner {
   Scalar neighbourChord(int obstacle, int sample, const Positions& position) const;
   Scalar segmentClearance(int obstacle, int sample, const StateVector& x0) const;
   template <typename Positions>
+  Position<Scalar> samplePoint(int obstacle, int sample, const Positions& position) const;
+  template <typename Positions>
+  bool deepPass(int obstacle, int first, int last, const Positions& position) const;
+  template <typename Positions>
   Position<Scalar> passOffset(int obstacle, int first, int last, const Positions& position) const;
   bool addRow(int obstacle, int sample, const Position<Scalar>& point, Scalar radius,
               const StateVector& x0);

@@ -91,13 +91,30 @@ Scalar Planner<N, Scalar, MaxObstacles, MaxRows>::neighbourChord(int obstacle, i
   return chord;
 }
 
-// Where to linearise the rows of a pass, the steps first … last of the plan
-// that enter one sphere: the point of its chords nearest the centre (with
-// samples only, the pass's samples are inside, and the chord out of the last
-// one counts too), relative to the moving centre. Every row of the pass
-// takes it, so all push the same way, sideways; rows at each sample's own
-// nearest point turn with the path through the sphere, and those before the
-// centre push back while those after it push forward (often infeasible). A
+// A sample's own nearest point to the centre: with continuous clearance
+// the nearest point of its two chords (relative to the moving centre, at the
+// sample's time), else the sample itself.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+template <typename Positions>
+Position<Scalar> Planner<N, Scalar, MaxObstacles, MaxRows>::samplePoint(
+    int obstacle, int sample, const Positions& position) const {
+  if (!config_.continuous_clearance) return position(sample);
+  const auto relative = [&](int j) -> Position<Scalar> {
+    return position(j) - centreAt(obstacle, j);
+  };
+  Position<Scalar> nearest = detail::closestToOrigin(relative(sample - 1), relative(sample));
+  if (sample < N) {
+    const Position<Scalar> after = detail::closestToOrigin(relative(sample), relative(sample + 1));
+    if (detail::safeNorm(after) < detail::safeNorm(nearest)) nearest = after;
+  }
+  return centreAt(obstacle, sample) + nearest;
+}
+
+// Where to linearise the rows of a deep pass (deepPass), the steps first …
+// last of the plan that enter one sphere: the point of its chords nearest
+// the centre (with samples only, the pass's samples are inside, and the
+// chord out of the last one counts too), relative to the moving centre.
+// Every row of the pass takes it, so all push the same way, sideways. A
 // pass through the centre itself has no side: it goes round horizontally
 // across its chord there (across x for a vertical chord).
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
@@ -126,6 +143,25 @@ Position<Scalar> Planner<N, Scalar, MaxObstacles, MaxRows>::passOffset(
   const Scalar length = detail::safeNorm(side);
   if (detail::directionless(length, centre)) return nearest;  // no chord: addRow's fallback
   return side * ((Scalar(1) + detail::safeNorm(centre)) / length);
+}
+
+// Whether a pass, over its samples first … last, goes deeper than the
+// outer quarter of the sphere (a sample's own point within 0.75 r of the
+// centre): through or near the centre, where rows at the samples' own
+// points push those before the centre back and those after it forward. A
+// shallower pass grazes the surface (an arc along it, say), and a row at
+// each sample's own point keeps it following the surface where one plane
+// for the whole pass would push it off.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+template <typename Positions>
+bool Planner<N, Scalar, MaxObstacles, MaxRows>::deepPass(int obstacle, int first, int last,
+                                                         const Positions& position) const {
+  const Scalar depth = Scalar(0.75) * obstacles_[static_cast<std::size_t>(obstacle)].radius;
+  for (int j = first; j <= last; ++j) {
+    const Position<Scalar> offset = samplePoint(obstacle, j, position) - centreAt(obstacle, j);
+    if (!(detail::safeNorm(offset) >= depth)) return true;  // NaN too
+  }
+  return false;
 }
 
 // Lower bound on the plan's distance to the obstacle over the step that ends
@@ -240,8 +276,9 @@ void Planner<N, Scalar, MaxObstacles, MaxRows>::collectRows(const StateVector& x
 // clearance whose path may enter): at its samples inside, and with
 // continuous clearance the one before, those closer than the radius their
 // rows enforce (one of them is, or the chord bound would hold; sample 0, the
-// start, is fixed). A pass's rows are linearised at its nearest point
-// (passOffset), or on the side of an overlapping sphere's pass still under
+// start, is fixed). A shallow pass linearises each row at its sample's own
+// point (samplePoint), a deep one (deepPass) all at the pass's nearest point
+// (passOffset) or on the side of an overlapping sphere's pass still under
 // way. Returns how many were added.
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 int Planner<N, Scalar, MaxObstacles, MaxRows>::addRowsForIntrusions(const StateVector& x0) {
@@ -260,39 +297,44 @@ int Planner<N, Scalar, MaxObstacles, MaxRows>::addRowsForIntrusions(const StateV
   std::array<int, count> last_row{};  // sample; 0: none
   std::array<int, count> pass_end{};  // the last step of the current pass; 0: none
   std::array<Position<Scalar>, count> pass_offset{};
+  std::array<bool, count> pass_deep{};  // one side for the pass, else each sample's own point
   int added = 0;
   for (int i = 1; i <= N; ++i) {
     for (int o = 0; o < num_obstacles_; ++o) {
       const auto slot = static_cast<std::size_t>(o);
+      const int first = config_.continuous_clearance ? std::max(i - 1, 1) : i;
       if (i > pass_end[slot]) {
         if (!enters(o, i)) continue;
         int end = i;
         while (end < N && enters(o, end + 1)) ++end;
+        pass_end[slot] = end;
+        pass_deep[slot] = deepPass(o, first, end, position);
         pass_offset[slot] = passOffset(o, i, end, position);
         // Spheres that overlap as their rows enforce them leave no way
-        // between them: a pass that meets another's still under way goes
-        // round on the same side (rows pushing towards each other would
-        // make the QP infeasible).
+        // between them: a deep pass whose side points against that of an
+        // overlapping sphere's pass still under way takes its side (rows
+        // pushing towards each other would make the QP infeasible).
         const Scalar radius = rowRadius(o, neighbourChord(o, i, position));
-        for (int other = 0; other < num_obstacles_; ++other) {
+        for (int other = 0; other < num_obstacles_ && pass_deep[slot]; ++other) {
           const auto at = static_cast<std::size_t>(other);
           if (other == o || pass_end[at] == 0 || pass_end[at] < i - 1) continue;
           const Scalar reach = radius + rowRadius(other, neighbourChord(other, i, position));
-          if (detail::safeNorm(centreAt(o, i) - centreAt(other, i)) < reach) {
+          if (detail::safeNorm(centreAt(o, i) - centreAt(other, i)) < reach &&
+              pass_offset[slot].dot(pass_offset[at]) < Scalar(0)) {
             pass_offset[slot] = pass_offset[at];
             break;
           }
         }
-        pass_end[slot] = end;
       }
-      const int first = config_.continuous_clearance ? std::max(i - 1, 1) : i;
       for (int j = std::max(first, last_row[slot] + 1); j <= i; ++j) {
         const Scalar radius = rowRadius(o, neighbourChord(o, j, position));
         if (config_.continuous_clearance &&
             detail::safeNorm(position(j) - centreAt(o, j)) >= radius) {
           continue;
         }
-        const Position<Scalar> point = centreAt(o, j) + pass_offset[slot];
+        const Position<Scalar> point = pass_deep[slot]
+                                           ? Position<Scalar>(centreAt(o, j) + pass_offset[slot])
+                                           : samplePoint(o, j, position);
         if (!addRow(o, j, point, radius, x0)) return added;
         last_row[slot] = j;
         ++added;
