@@ -45,6 +45,8 @@ struct PlannerConfig {
   Scalar activation_margin = Scalar(0.05);
   /// Extra solves allowed per step to add rows for plan samples that the
   /// first solve leaves inside a sphere (exact distance, not the linearisation).
+  /// A pass deeper than the sphere's outer quarter gets all its rows on one
+  /// side, a shallower one a row at each sample's own point (docs/paper.md).
   int max_refinements = 3;
   /// The first step has no previous plan: true linearises its rows at the
   /// unforced prediction; false (the paper) gives it no rows.
