@@ -740,6 +740,38 @@ TEST_CASE("planner: a reference along the inside of a sphere is flown along its 
   CHECK(closest >= sphere.radius - 1e-3);
 }
 
+TEST_CASE("planner: from a sphere's centre a float planner escapes the way it goes",
+          "[planner][obstacles]") {
+  // At rest at the centre, the reference leaving at 2 m/s: the pass starts
+  // inside, and each sample's own point pushes the plan out ahead. One side
+  // for the whole pass (sideways, the start having no direction) asked the
+  // first samples to be 0.5 m sideways at once: the soft QP failed in float
+  // and the planner fell back for 14 steps.
+  using PlannerF = mpc::Planner<10, float>;
+  auto planner = std::make_unique<PlannerF>();
+  mpc::Obstacle<float> sphere;
+  sphere.centre = Eigen::Vector3f(0, 0, 1);
+  sphere.radius = 0.5f;
+  REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<float>>{sphere}) ==
+          mpc::PlannerSetupStatus::Success);
+  Eigen::Matrix<float, 6, 1> x;
+  x << 0, 0, 1, 0, 0, 0;
+  int fallbacks = 0;
+  int outside_at = -1;
+  for (int k = 0; k < 20; ++k) {
+    Eigen::Matrix<float, 3, 10> reference;
+    for (int j = 0; j < 10; ++j) reference.col(j) << 0.4f * static_cast<float>(k + j + 1), 0, 1;
+    planner->step(x, reference);
+    const auto fallback = planner->result().fallback;
+    fallbacks += fallback == mpc::Fallback::PreviousPlan || fallback == mpc::Fallback::Braking;
+    x = plantest::integrate<float>(x, planner->result().command, 0.2f);
+    if (outside_at < 0 && (x.head<3>() - sphere.centre).norm() > sphere.radius) outside_at = k;
+  }
+  CHECK(fallbacks <= 2);
+  CHECK(outside_at >= 0);
+  CHECK(outside_at <= 8);
+}
+
 TEST_CASE("planner: previous-plan and braking fallbacks when the soft QP fails",
           "[planner][fallback]") {
   // The soft QP cannot fail on a sane problem. A vehicle inside a 1 km sphere

@@ -308,7 +308,11 @@ int Planner<N, Scalar, MaxObstacles, MaxRows>::addRowsForIntrusions(const StateV
         int end = i;
         while (end < N && enters(o, end + 1)) ++end;
         pass_end[slot] = end;
-        pass_deep[slot] = deepPass(o, first, end, position);
+        // From inside a sphere a pass is an escape: each sample's own point
+        // pushes the plan out the way it goes.
+        const bool escape =
+            i == 1 && detail::safeNorm(position(0) - centreAt(o, 0)) < obstacles_[slot].radius;
+        pass_deep[slot] = !escape && deepPass(o, first, end, position);
         pass_offset[slot] = passOffset(o, i, end, position);
         // Spheres that overlap as their rows enforce them leave no way
         // between them: a deep pass whose side points against that of an
