@@ -740,15 +740,13 @@ TEST_CASE("planner: a reference along the inside of a sphere is flown along its 
   CHECK(closest >= sphere.radius - 1e-3);
 }
 
-TEST_CASE("planner: from a sphere's centre a float planner escapes the way it goes",
-          "[planner][obstacles]") {
-  // At rest at the centre, the reference leaving at 2 m/s: the pass starts
-  // inside, and each sample's own point pushes the plan out ahead. One side
-  // for the whole pass (sideways, the start having no direction) asked the
-  // first samples to be 0.5 m sideways at once: the soft QP failed in float
-  // and the planner fell back for 14 steps.
-  using PlannerF = mpc::Planner<10, float>;
-  auto planner = std::make_unique<PlannerF>();
+namespace {
+
+// At rest at the centre of a 0.5 m sphere, the reference leaving at 2 m/s:
+// steps until the vehicle is outside, and how many of them fell back.
+template <int N>
+std::pair<int, int> escapeFromCentre() {
+  auto planner = std::make_unique<mpc::Planner<N, float>>();
   mpc::Obstacle<float> sphere;
   sphere.centre = Eigen::Vector3f(0, 0, 1);
   sphere.radius = 0.5f;
@@ -759,17 +757,35 @@ TEST_CASE("planner: from a sphere's centre a float planner escapes the way it go
   int fallbacks = 0;
   int outside_at = -1;
   for (int k = 0; k < 20; ++k) {
-    Eigen::Matrix<float, 3, 10> reference;
-    for (int j = 0; j < 10; ++j) reference.col(j) << 0.4f * static_cast<float>(k + j + 1), 0, 1;
+    Eigen::Matrix<float, 3, N> reference;
+    for (int j = 0; j < N; ++j) reference.col(j) << 0.4f * static_cast<float>(k + j + 1), 0, 1;
     planner->step(x, reference);
     const auto fallback = planner->result().fallback;
     fallbacks += fallback == mpc::Fallback::PreviousPlan || fallback == mpc::Fallback::Braking;
     x = plantest::integrate<float>(x, planner->result().command, 0.2f);
     if (outside_at < 0 && (x.head<3>() - sphere.centre).norm() > sphere.radius) outside_at = k;
   }
-  CHECK(fallbacks <= 2);
-  CHECK(outside_at >= 0);
-  CHECK(outside_at <= 8);
+  return {outside_at, fallbacks};
+}
+
+}  // namespace
+
+TEST_CASE("planner: from a sphere's centre a float planner escapes the way it goes",
+          "[planner][obstacles]") {
+  // The pass starts inside, and each sample's own point pushes the plan out
+  // ahead. One side for the whole pass (sideways, the start having no
+  // direction) asked the first samples to be 0.5 m sideways at once: the
+  // soft QP failed in float and N = 10 fell back for 14 steps. At N = 20 the
+  // soft QP (20 rows on one plane, all sharing the slack) ended NumericalError
+  // at every step, and braking held the vehicle at the centre for good.
+  const auto [outside10, fallbacks10] = escapeFromCentre<10>();
+  const auto [outside20, fallbacks20] = escapeFromCentre<20>();
+  CHECK(fallbacks10 <= 2);
+  CHECK(outside10 >= 0);
+  CHECK(outside10 <= 8);
+  CHECK(fallbacks20 <= 2);
+  CHECK(outside20 >= 0);
+  CHECK(outside20 <= 8);
 }
 
 TEST_CASE("planner: previous-plan and braking fallbacks when the soft QP fails",

@@ -14,9 +14,11 @@
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace {
@@ -91,5 +93,63 @@ TEST_CASE("planner float: the paper's scenarios give double's statuses and comma
   for (const char* name : {"tracking", "obstacle", "aps-vs-cps", "full"}) {
     compare<10>(name);
     compare<20>(name);
+  }
+}
+
+namespace {
+
+struct PassFlight {
+  int fallbacks = 0;       ///< steps that used the previous plan or braked
+  double clearance = 1e9;  ///< min over the flown states of ‖p − O‖ − r, m
+};
+
+// A sphere centred on the reference line 4 m ahead, the vehicle flying at
+// the reference's speed: a pass through the centre, the deepest there is.
+template <typename Scalar>
+PassFlight flyPass(double radius, double speed) {
+  constexpr int N = 20;
+  auto planner = std::make_unique<mpc::Planner<N, Scalar>>();
+  mpc::Obstacle<Scalar> sphere;
+  sphere.centre = Eigen::Matrix<Scalar, 3, 1>(4, 0, 1);
+  sphere.radius = static_cast<Scalar>(radius);
+  REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<Scalar>>{sphere}) ==
+          mpc::PlannerSetupStatus::Success);
+  const Scalar h = planner->config().sampling_time;
+  mpc::State<Scalar> x;
+  x << 0, 0, 1, static_cast<Scalar>(speed), 0, 0;
+  PassFlight flight;
+  for (int k = 0; k < 40; ++k) {
+    Eigen::Matrix<Scalar, 3, N> reference;
+    for (int j = 0; j < N; ++j) {
+      reference.col(j) << static_cast<Scalar>(speed) * h * static_cast<Scalar>(k + j + 1), 0, 1;
+    }
+    planner->step(x, reference);
+    const auto fallback = planner->result().fallback;
+    flight.fallbacks +=
+        fallback == mpc::Fallback::PreviousPlan || fallback == mpc::Fallback::Braking;
+    x = mpc::stepModel<Scalar>(x, planner->result().command, h);
+    flight.clearance =
+        std::min(flight.clearance,
+                 static_cast<double>((x.template head<3>() - sphere.centre).norm()) - radius);
+  }
+  return flight;
+}
+
+}  // namespace
+
+TEST_CASE("planner float: a pass through a sphere's centre is flown as in double",
+          "[planner][float][obstacles]") {
+  // Float once fell back at most steps of these passes and flew up to 1 m
+  // into the sphere: its QPs went round (infeasible hard QPs) or ended
+  // Inaccurate (soft QPs, whose exact penalty dwarfs the cost's multipliers).
+  for (const auto& [radius, speed] :
+       {std::pair{0.5, 3.0}, std::pair{1.0, 2.0}, std::pair{1.0, 3.0}, std::pair{2.0, 2.0}}) {
+    CAPTURE(radius, speed);
+    const PassFlight f = flyPass<float>(radius, speed);
+    const PassFlight d = flyPass<double>(radius, speed);
+    CAPTURE(f.fallbacks, d.fallbacks, f.clearance, d.clearance);
+    CHECK(d.clearance > 0.0);
+    CHECK(f.clearance > 0.0);
+    CHECK(f.fallbacks <= d.fallbacks + 1);
   }
 }

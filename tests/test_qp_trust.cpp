@@ -482,6 +482,37 @@ TEST_CASE("QP trust: multipliers grown along a dual ray prove infeasibility",
   CHECK(relaxed.x(n) > 1e-6);
 }
 
+TEST_CASE("QP trust: a float planner's QPs of a pass through a sphere's centre",
+          "[qp][trust][regression][float]") {
+  // Two infeasible hard QPs on which float went round until the iteration
+  // limit (an unproven dual ray with the factor rebuilt each time; a bound
+  // and a row swapped for each other), and a soft QP it called Inaccurate
+  // (its positive multipliers zeroed at ε times the exact penalty's scale).
+  // The file's comments give the scenarios. Double is the cross-check.
+  const auto seq =
+      mpc::sim::readQpSequence(std::string(MPC_TEST_DATA_DIR) + "/qp/planner-float-passes.qpseq");
+  REQUIRE(seq.error.empty());
+  REQUIRE(seq.problems.size() == 3);
+  for (const QpProblem& p : seq.problems) {
+    CAPTURE(p.index);
+    const Solved<float> in_float = solveProblem<float>(toQpData(p));
+    const Solved<double> in_double = solveProblem<double>(toQpData(p));
+    CAPTURE(mpc::toString(in_float.status), in_float.info.iterations,
+            in_float.info.tolerance_ratio);
+    CHECK(in_float.info.iterations <= 100);
+    if (!p.x) {
+      CHECK(in_double.status == QpStatus::Infeasible);
+      CHECK(in_float.status == QpStatus::Infeasible);
+      continue;
+    }
+    REQUIRE(in_float.status == QpStatus::Optimal);
+    CHECK(in_float.verdict.worst() <= 2);
+    CHECK(relativeError(in_float.x, *p.x) <= 1e-3);
+    REQUIRE(in_double.status == QpStatus::Optimal);
+    CHECK(relativeError(in_double.x, *p.x) <= 1e-8);
+  }
+}
+
 TEST_CASE("QP trust: the fuzz corpus and every fuzzing find replay cleanly", "[qp][trust][fuzz]") {
   int cases = 0;
   for (const char* folder : {"/fuzz/corpus", "/fuzz/regressions"}) {

@@ -202,7 +202,8 @@ class Planner {
   int addRowsForIntrusions(const StateVector& x0);
   Scalar clearance(const StateVector& x0) const;
   void rollOut(const StateVector& x0, const QpVector& inputs);
-  QpStatus solve(bool soft, bool warm);
+  QpStatus solve(bool soft, bool warm, Scalar relaxation = Scalar(0));
+  QpStatus solveRelaxed();
   void setWarmStart(bool same_step);
   bool advanceClock(Scalar time);
   StateVector planAt(int stages, Scalar fraction) const;

@@ -168,7 +168,9 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::stepLoaded(Scalar time,
   PlannerStatus status = PlannerStatus::Success;
   bool soft = inside && config_.infeasible_rows == InfeasibleRows::Soften;
   rows_dropped_ = false;
+  bool relaxed = false;  // the soft problem is solved as the hard one relaxed
   const auto solveStep = [&](bool warm) {
+    if (relaxed) return solveRelaxed();  // rows refined after a relaxed solve: relaxed again
     QpStatus qp = solve(soft, warm);
     // A warm start is a guess: a solve that fails numerically from it (a
     // nearly dependent working set carried over) is repeated once from the
@@ -184,6 +186,12 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::stepLoaded(Scalar time,
         soft = true;
       }
       qp = solve(soft, false);
+    }
+    if (soft && (qp == QpStatus::Inaccurate || qp == QpStatus::NumericalError ||
+                 qp == QpStatus::RebuildLimit)) {
+      inputs_ = qp_.solution();
+      qp = solveRelaxed();
+      relaxed = qp == QpStatus::Optimal;
     }
     return qp;
   };
@@ -320,15 +328,18 @@ void Planner<N, Scalar, MaxObstacles, MaxRows>::rollOut(const StateVector& x0,
 // the rows, so s = 0. Soft: min ½ÛᵀHÛ + fᵀÛ + ½ w s² + ρ s with every row
 // relaxed to aÛ + s ≥ lA; with ρ above the rows' multipliers the penalty is
 // exact, so a feasible hard QP gives s = 0 and the same Û. H is
-// blockdiag(H, w), so the directions are (H⁻¹aᵀ, 1/w). Each solve may use
-// what is left of the step's budget.
+// blockdiag(H, w), so the directions are (H⁻¹aᵀ, 1/w). A relaxation > 0
+// solves the soft problem as the hard QP with every row moved to
+// aÛ ≥ lA − relaxation (solveRelaxed). Each solve may use what is left of
+// the step's budget.
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
-QpStatus Planner<N, Scalar, MaxObstacles, MaxRows>::solve(bool soft, bool warm) {
+QpStatus Planner<N, Scalar, MaxObstacles, MaxRows>::solve(bool soft, bool warm, Scalar relaxation) {
   const int m = rows_dropped_ ? 0 : result_.num_rows;
-  gradient_(slack) = soft ? config_.slack_penalty : Scalar(0);
-  rows_t_.row(slack).head(m).setConstant(soft ? Scalar(1) : Scalar(0));
-  hard_directions_.row(slack).head(m).setConstant(soft ? Scalar(1) / config_.slack_weight
-                                                       : Scalar(0));
+  const bool priced = soft && !(relaxation > Scalar(0));
+  gradient_(slack) = priced ? config_.slack_penalty : Scalar(0);
+  rows_t_.row(slack).head(m).setConstant(priced ? Scalar(1) : Scalar(0));
+  hard_directions_.row(slack).head(m).setConstant(priced ? Scalar(1) / config_.slack_weight
+                                                         : Scalar(0));
   QpStatus status = QpStatus::IterationLimit;
   if (remaining_ > 0) {
     if (warm) setWarmStart(result_.qp_solves > 0);
@@ -337,8 +348,8 @@ QpStatus Planner<N, Scalar, MaxObstacles, MaxRows>::solve(bool soft, bool warm) 
       qp_.settings.max_iterations = remaining_;
     }
     status = qp_.solveWithDirections(gradient_, lower_, upper_, rows_t_.leftCols(m).transpose(),
-                                     row_lower_.head(m), row_upper_.head(m),
-                                     hard_directions_.leftCols(m));
+                                     (row_lower_.head(m).array() - relaxation).matrix(),
+                                     row_upper_.head(m), hard_directions_.leftCols(m));
     remaining_ -= qp_.info().iterations;
     result_.active_set_changes += qp_.info().iterations;
     ++result_.qp_solves;
@@ -346,7 +357,36 @@ QpStatus Planner<N, Scalar, MaxObstacles, MaxRows>::solve(bool soft, bool warm) 
   }
   (soft ? result_.soft_qp : result_.hard_qp) = status;
   if (status == QpStatus::Optimal) inputs_ = qp_.solution();
+  if (status == QpStatus::Optimal && relaxation > Scalar(0)) inputs_(slack) = relaxation;
   return status;
+}
+
+// The soft problem when its own solve ends unverified: ρ, far above the
+// cost's multipliers (it must be, to be exact), leaves the cost's in its
+// rounding, which in float can exceed the tolerances. That solve's x (in
+// inputs_, or a relaxed solve's before its rows were refined), clamped to
+// the bounds, still reaches some violation s̄ of the rows. With every row
+// relaxed by s̄ (and a margin of √ε on the rows' scale) the hard QP is
+// feasible at that x and priced by the cost alone: the plan that tracks best
+// while violating no row by more than that x does. The last soft status
+// stays if x is not finite.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+QpStatus Planner<N, Scalar, MaxObstacles, MaxRows>::solveRelaxed() {
+  const QpStatus unverified = result_.soft_qp;
+  const int m = result_.num_rows;
+  for (int i = 0; i < num_inputs; ++i) {
+    inputs_(i) = std::min(std::max(inputs_(i), lower_(i)), upper_(i));
+  }
+  Scalar violation = Scalar(0);
+  Scalar scale = Scalar(1);
+  for (int k = 0; k < m; ++k) {
+    const Scalar value = rows_t_.col(k).head(num_inputs).dot(inputs_.head(num_inputs));
+    violation = std::max(violation, row_lower_(k) - value);
+    scale = std::max(scale, std::abs(row_lower_(k)));
+  }
+  if (!std::isfinite(violation) || !inputs_.head(num_inputs).allFinite()) return unverified;
+  const Scalar margin = std::sqrt(std::numeric_limits<Scalar>::epsilon()) * (scale + violation);
+  return solve(true, false, violation + margin);
 }
 
 // A refinement keeps the rows' sides so far, new rows start active. A new

@@ -199,6 +199,7 @@ class QpCore {
   /// How many constraints are marked (aside_ = −1) as having left W in the
   /// current run of dependent swaps (no other change between them); 0: none.
   int swapped_out_ = 0;
+  int unproven_ = -1;           ///< the last constraint whose dual ray was not proven
   int wrong_sign_ = -1;         ///< working-set position of the worst wrong-signed multiplier
   Scalar f_scale_ = Scalar(0);  ///< ‖f‖∞
 };

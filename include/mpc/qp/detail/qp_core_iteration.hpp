@@ -421,10 +421,13 @@ QpStatus QpCore<Scalar>::iterate() {
         if (provesInfeasible(c, sign)) return QpStatus::Infeasible;
         // Not proven: c may be independent after all, only nearly parallel
         // (in the H⁻¹ metric) to the working set. A stale factor is rebuilt
-        // and the iteration repeated; otherwise c joins with any pivot above
-        // rounding, or is set aside for this solve (the verification still
-        // judges it) while the other constraints are looked at.
-        if (updates_since_rebuild_ > 0) {
+        // and the iteration repeated, once per c: the same unproven ray again
+        // after a rebuild goes round (x too rounded to prove anything, as for
+        // near-dependent rows in float). Otherwise c joins with any pivot
+        // above rounding, or is set aside for this solve (the verification
+        // still judges it) while the other constraints are looked at.
+        if (updates_since_rebuild_ > 0 && c != unproven_) {
+          unproven_ = c;
           const QpStatus rebuilt = rebuild();
           if (rebuilt != QpStatus::Optimal) return rebuilt;
         } else if (!tryAdd(c, sign, Scalar(0), true)) {
@@ -434,17 +437,19 @@ QpStatus QpCore<Scalar>::iterate() {
       }
       // A run of dependent swaps that would bring back a constraint it
       // removed, for a copy of its hyperplane (a duplicated or rescaled row,
-      // a row along a bound), is going round: the copies violate each other
-      // only by the rounding of x. c is set aside (the verification still
-      // judges it, and a failed one brings it back) rather than swapped in.
-      if (aside_[c] < 0 && parallel(c, ws_constraint_[leaving])) {
+      // a row along a bound), or for the second time, is going round: the
+      // two violate each other only by the rounding of x. c is set aside
+      // (the verification still judges it, and a failed one brings it back)
+      // rather than swapped in. Marks: −1 removed once in the run, −2 twice.
+      if (aside_[c] < 0 && (aside_[c] < -1 || parallel(c, ws_constraint_[leaving]))) {
         aside_[c] = 1;
         break;
       }
       t = std::max(t, Scalar(0));
       noteStep(t);
       for (int i = 0; i < qq; ++i) lambda_star_[i] -= t * direction_[i];
-      aside_[ws_constraint_[leaving]] = -1;
+      signed char& mark = aside_[ws_constraint_[leaving]];
+      mark = mark < 0 ? -2 : -1;
       ++swapped_out_;
       removeAt(leaving);
       if (!countIteration()) return QpStatus::IterationLimit;

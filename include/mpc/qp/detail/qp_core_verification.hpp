@@ -15,10 +15,13 @@
 namespace mpc::detail {
 
 // y from λ* (y = side·λ*), and every bound of the working set exactly at its
-// side. A multiplier within n·ε·Y of zero is zero, Y the largest |y_c|‖N_c‖∞
-// among the constraints coupled to it: that is the rounding level of the
-// Gram solve, which mixes the multipliers of constraints that share a block
-// of H, directly or through a chain (group_: union-find over the blocks).
+// side. A negative multiplier within n·ε·Y of zero is zero, Y the largest
+// |y_c|‖N_c‖∞ among the constraints coupled to it: that is the rounding
+// level of the Gram solve, which mixes the multipliers of constraints that
+// share a block of H, directly or through a chain (group_: union-find over
+// the blocks). A positive one is kept: it has the right sign, and zeroing
+// it would move its stationarity entry by as much, which in float (large
+// Y, as a soft QP's exact penalty gives) is beyond that entry's tolerance.
 template <typename Scalar>
 void QpCore<Scalar>::setMultipliers() {
   const int q = ldl_.size();
@@ -75,7 +78,9 @@ void QpCore<Scalar>::setMultipliers() {
   for (int i = 0; i < q; ++i) {
     if (direction_[i] < Scalar(0)) continue;
     const Scalar level = rounding * largest[root(static_cast<int>(direction_[i]))];
-    if (std::abs(lambda_star_[i]) * column_[i] <= level) lambda_star_[i] = Scalar(0);
+    if (lambda_star_[i] < Scalar(0) && -lambda_star_[i] * column_[i] <= level) {
+      lambda_star_[i] = Scalar(0);
+    }
   }
   std::fill(bound_mult_, bound_mult_ + n_, Scalar(0));
   std::fill(row_mult_, row_mult_ + max_m_, Scalar(0));
