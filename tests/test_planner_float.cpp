@@ -153,3 +153,37 @@ TEST_CASE("planner float: a pass through a sphere's centre is flown as in double
     CHECK(f.fallbacks <= d.fallbacks + 1);
   }
 }
+
+namespace {
+
+// Cruise on the reference line at its speed: the plan's inputs along the
+// path decay geometrically, into the subnormal range after a few dozen steps
+// in float and a few hundred in double. Returns the steps not Success.
+template <typename Scalar>
+int cruise(int steps) {
+  constexpr int N = 20;
+  auto planner = std::make_unique<mpc::Planner<N, Scalar>>();
+  const Scalar h = planner->config().sampling_time;
+  mpc::State<Scalar> x;
+  x << 0, 0, 1, Scalar(2.5), 0, 0;
+  int failures = 0;
+  for (int k = 0; k < steps; ++k) {
+    Eigen::Matrix<Scalar, 3, N> reference;
+    for (int j = 0; j < N; ++j) reference.col(j) << Scalar(2.5) * h * Scalar(k + j + 1), 0, 1;
+    failures += planner->step(x, reference) != mpc::PlannerStatus::Success;
+    x = mpc::stepModel<Scalar>(x, planner->result().command, h);
+  }
+  return failures;
+}
+
+}  // namespace
+
+TEST_CASE("planner float: a steady cruise never falls back as its inputs become subnormal",
+          "[planner][float]") {
+  // The QP's dual test had no absolute floor: an axis whose gradient and
+  // solution were all subnormal failed it (allowance τd·size underflowing to
+  // zero), every solve ended NumericalError, and after five previous-plan
+  // steps the planner braked, in float from step 28, in double from 238.
+  CHECK(cruise<float>(200) == 0);
+  CHECK(cruise<double>(300) == 0);
+}

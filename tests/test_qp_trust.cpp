@@ -15,6 +15,7 @@
 #include <Eigen/Cholesky>
 
 #include <cmath>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -510,6 +511,30 @@ TEST_CASE("QP trust: a float planner's QPs of a pass through a sphere's centre",
     CHECK(relativeError(in_float.x, *p.x) <= 1e-3);
     REQUIRE(in_double.status == QpStatus::Optimal);
     CHECK(relativeError(in_double.x, *p.x) <= 1e-8);
+  }
+}
+
+TEMPLATE_TEST_CASE("QP trust: a gradient in the subnormal range is solved",
+                   "[qp][trust][regression]", float, double) {
+  // One block of H sees only subnormal data, as a plan's input along a
+  // straight cruise decays towards zero: its stationarity entries, all
+  // subnormal, were tested against τd times their size, which underflows,
+  // and every such solve ended NumericalError.
+  using Scalar = TestType;
+  Eigen::Matrix<Scalar, 4, 4> H;
+  H << 2, 1, 0, 0, 1, 2, 0, 0, 0, 0, 3, 1, 0, 0, 1, 3;
+  const Eigen::Matrix<Scalar, 4, 1> lb = Eigen::Matrix<Scalar, 4, 1>::Constant(-1);
+  for (const Scalar tiny : {std::numeric_limits<Scalar>::denorm_min(),
+                            Scalar(1e3) * std::numeric_limits<Scalar>::denorm_min()}) {
+    CAPTURE(tiny);
+    const Eigen::Matrix<Scalar, 4, 1> f(Scalar(3) * tiny, Scalar(-5) * tiny, Scalar(-0.01),
+                                        Scalar(0.02));
+    mpc::QpSolver<Scalar> solver(4, 0);
+    REQUIRE(solver.setHessian(H) == QpSetupStatus::Success);
+    REQUIRE(solver.solve(f, lb, Eigen::Matrix<Scalar, 4, 1>(-lb)) == QpStatus::Optimal);
+    // x = −H⁻¹f, worked out by hand: block one gives (−11, 13)·tiny/3.
+    CHECK(std::abs(solver.solution()(0) + Scalar(11) * tiny / Scalar(3)) <= Scalar(2) * tiny);
+    CHECK(solver.solution()(2) == Approx(0.00625).epsilon(1e-4));  // (0.05, −0.07)/8
   }
 }
 

@@ -136,7 +136,13 @@ Scalar QpCore<Scalar>::verify(bool may_refine) {
     // held side its distance to it; a wrong-signed multiplier against the
     // entries its normal touches. A ratio is divided out only for an entry
     // that can raise the worst so far (NaN included): the maximum is the same.
+    // Below the smallest normal number rounding is absolute (subnormals keep
+    // fewer digits, as a plan's input decaying towards zero becomes): that
+    // is the least allowance of a dual test.
     const Scalar dual_tol = settings_.dual_tolerance;
+    const auto dualAllowance = [&](Scalar size_i) {
+      return std::max(dual_tol * size_i, std::numeric_limits<Scalar>::min());
+    };
     const Scalar tol = settings_.primal_tolerance;
     Scalar worst = Scalar(0);
     Scalar residual = Scalar(0);
@@ -157,7 +163,7 @@ Scalar QpCore<Scalar>::verify(bool may_refine) {
     for (int i = 0; i < n_; ++i) {
       const Scalar measured = std::abs(r[i]);
       if (measured > dual_tol * size[i]) size[i] += hessianMagnitude(i, x) - candidate_[i];
-      const Scalar allowance = dual_tol * size[i];
+      const Scalar allowance = dualAllowance(size[i]);
       if (!(measured <= worst * allowance)) worst = std::max(worst, ratio(measured, allowance));
       if (!(measured <= residual)) residual = measured;  // NaN sticks
     }
@@ -176,12 +182,13 @@ Scalar QpCore<Scalar>::verify(bool may_refine) {
       const Scalar wrong = -lambda_star_[i];
       Scalar measured = Scalar(0);
       if (c < n_) {
-        measured = ratio(wrong, dual_tol * size[c]);
+        measured = ratio(wrong, dualAllowance(size[c]));
       } else {
         const Scalar* row = rows_.data + (c - n_) * rows_.row_stride;
         for (int j = 0; j < row_end_[c - n_]; ++j) {
           const Scalar a = std::abs(row[j * rows_.col_stride]);
-          if (a > Scalar(0)) measured = std::max(measured, ratio(wrong * a, dual_tol * size[j]));
+          if (a > Scalar(0))
+            measured = std::max(measured, ratio(wrong * a, dualAllowance(size[j])));
         }
       }
       if (measured > worst_sign) {
