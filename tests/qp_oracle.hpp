@@ -98,10 +98,11 @@ inline Verdict judge(const Problem& p, const Answer& a, Real tp, Real td, Real e
   }
   VectorR y(n + m);
   y << a.y_bounds, a.y_rows;
-  // Wrong-signed multipliers at the rounding level of the solver's Gram
-  // solve are zero: within n·ε of the largest |y|‖N‖∞ among the constraints
-  // coupled to them (variables joined by H's non-zeros and by the normals of
-  // the active constraints). Right-signed ones count as they are.
+  // Multipliers at the rounding level of the solver's Gram solve are zero:
+  // within n·ε of the largest |y|‖N‖∞ among the constraints coupled to them
+  // (variables joined by H's non-zeros and by the normals of the active
+  // constraints). A bound's, which the solver takes from its own
+  // stationarity entry, only when of the wrong sign.
   std::vector<int> group(static_cast<std::size_t>(n));
   for (int i = 0; i < n; ++i) group[static_cast<std::size_t>(i)] = i;
   auto root = [&](int i) {
@@ -137,8 +138,9 @@ inline Verdict judge(const Problem& p, const Answer& a, Real tp, Real td, Real e
   for (int c = 0; c < n + m; ++c) {
     const std::vector<int> s = support(c);
     const int side = a.sides[static_cast<std::size_t>(c)];
-    const bool wrong_signed = (side > 0 && y(c) < 0) || (side < 0 && y(c) > 0);
-    if (!wrong_signed || s.empty()) continue;
+    const bool wrong_signed =
+        p.lower(c) != p.upper(c) && ((side > 0 && y(c) < 0) || (side < 0 && y(c) > 0));
+    if (y(c) == 0 || (c < n && !wrong_signed) || s.empty()) continue;
     if (std::abs(y(c)) * p.normal(c).cwiseAbs().maxCoeff() <=
         n * epsilon * largest(root(s.front()))) {
       y(c) = 0;

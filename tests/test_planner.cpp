@@ -791,13 +791,15 @@ TEST_CASE("planner: from a sphere's centre a float planner escapes the way it go
 TEST_CASE("planner: previous-plan and braking fallbacks when the soft QP fails",
           "[planner][fallback]") {
   // The soft QP cannot fail on a sane problem. A vehicle inside a 1 km sphere
-  // with an absurd (but finite, so valid) slack price of 1e300 drives the soft
-  // solve into the step's budget (measured: QpStatus::RebuildLimit, the
-  // rebuilds it pays for); then the planner must fall back to the previous
+  // with an absurd (but finite, so valid) slack price of 1e300 and a budget
+  // of 20 changes (the obstacle-free first step takes 10) drives the soft
+  // solve into the step's budget, before an unverified answer could be
+  // solved again relaxed; then the planner must fall back to the previous
   // plan shifted by one step, or, with no plan yet, brake, and say which
   // failure it was (Braking / PreviousPlanUsed, or BudgetExhausted).
   Config config;
   config.slack_penalty = 1e300;
+  config.active_set_budget = 20;
   auto planner = std::make_unique<Planner20>(config);
   REQUIRE(planner->setupStatus() == mpc::PlannerSetupStatus::Success);
   mpc::Obstacle<double> huge;

@@ -68,8 +68,10 @@ TEST_CASE("planner flight: a hard QP that fails without rows is not reported sof
 TEST_CASE("planner flight: a warm-started solve that fails numerically is repeated cold once",
           "[planner][flight][status]") {
   // Tolerances no rounding meets, and no refinement: every solve fails its
-  // verification. The first step has no warm start and solves once; the
-  // next starts warm, fails, and tries once more from cold.
+  // verification (a reference within reach, so that some inputs are free:
+  // held bounds' multipliers balance their entries exactly). The first step
+  // has no warm start and solves once; the next starts warm, fails, and
+  // tries once more from cold.
   mpc::PlannerConfig<double> config;
   config.qp.primal_tolerance = 1e-300;
   config.qp.dual_tolerance = 1e-300;
@@ -80,10 +82,11 @@ TEST_CASE("planner flight: a warm-started solve that fails numerically is repeat
   const auto failed = [](mpc::QpStatus s) {
     return s == mpc::QpStatus::NumericalError || s == mpc::QpStatus::Inaccurate;
   };
-  CHECK(planner->step(x, farReference()) == mpc::PlannerStatus::Braking);
+  const Eigen::Matrix<double, 3, 20> near = Eigen::Matrix<double, 3, 20>::Constant(0.1);
+  CHECK(planner->step(x, near) == mpc::PlannerStatus::Braking);
   CHECK(planner->result().qp_solves == 1);
   CHECK(failed(planner->result().hard_qp));
-  CHECK(planner->step(x, farReference()) == mpc::PlannerStatus::PreviousPlanUsed);
+  CHECK(planner->step(x, near) == mpc::PlannerStatus::PreviousPlanUsed);
   CHECK(planner->result().qp_solves == 2);
   CHECK(failed(planner->result().hard_qp));
   CHECK(planner->result().soft_qp == mpc::QpStatus::NotRun);

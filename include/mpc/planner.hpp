@@ -203,7 +203,7 @@ class Planner {
   Scalar clearance(const StateVector& x0) const;
   void rollOut(const StateVector& x0, const QpVector& inputs);
   QpStatus solve(bool soft, bool warm, Scalar relaxation = Scalar(0));
-  QpStatus solveRelaxed();
+  QpStatus solveRelaxed(Scalar& relaxation);
   void setWarmStart(bool same_step);
   bool advanceClock(Scalar time);
   StateVector planAt(int stages, Scalar fraction) const;

@@ -168,9 +168,16 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::stepLoaded(Scalar time,
   PlannerStatus status = PlannerStatus::Success;
   bool soft = inside && config_.infeasible_rows == InfeasibleRows::Soften;
   rows_dropped_ = false;
-  bool relaxed = false;  // the soft problem is solved as the hard one relaxed
+  // > 0: the soft problem is solved as the hard one with its rows relaxed by
+  // this much (solveRelaxed), and so are the rows its refinements add; if
+  // they cannot be met so, the soft solve is tried again.
+  Scalar relaxation = Scalar(0);
   const auto solveStep = [&](bool warm) {
-    if (relaxed) return solveRelaxed();  // rows refined after a relaxed solve: relaxed again
+    if (relaxation > Scalar(0)) {
+      const QpStatus qp = solve(true, false, relaxation);
+      if (qp != QpStatus::Infeasible) return qp;
+      relaxation = Scalar(0);
+    }
     QpStatus qp = solve(soft, warm);
     // A warm start is a guess: a solve that fails numerically from it (a
     // nearly dependent working set carried over) is repeated once from the
@@ -190,8 +197,8 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::stepLoaded(Scalar time,
     if (soft && (qp == QpStatus::Inaccurate || qp == QpStatus::NumericalError ||
                  qp == QpStatus::RebuildLimit)) {
       inputs_ = qp_.solution();
-      qp = solveRelaxed();
-      relaxed = qp == QpStatus::Optimal;
+      qp = solveRelaxed(relaxation);
+      if (qp != QpStatus::Optimal) relaxation = Scalar(0);
     }
     return qp;
   };
@@ -364,14 +371,13 @@ QpStatus Planner<N, Scalar, MaxObstacles, MaxRows>::solve(bool soft, bool warm, 
 // The soft problem when its own solve ends unverified: ρ, far above the
 // cost's multipliers (it must be, to be exact), leaves the cost's in its
 // rounding, which in float can exceed the tolerances. That solve's x (in
-// inputs_, or a relaxed solve's before its rows were refined), clamped to
-// the bounds, still reaches some violation s̄ of the rows. With every row
-// relaxed by s̄ (and a margin of √ε on the rows' scale) the hard QP is
-// feasible at that x and priced by the cost alone: the plan that tracks best
-// while violating no row by more than that x does. The last soft status
-// stays if x is not finite.
+// inputs_), clamped to the bounds, still reaches some violation s̄ of the
+// rows. With every row relaxed by s̄ (and a margin of √ε on the rows' scale,
+// the total left in `relaxation`) the hard QP is feasible at that x and
+// priced by the cost alone: the plan that tracks best while violating no row
+// by more than that x does. The last soft status stays if x is not finite.
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
-QpStatus Planner<N, Scalar, MaxObstacles, MaxRows>::solveRelaxed() {
+QpStatus Planner<N, Scalar, MaxObstacles, MaxRows>::solveRelaxed(Scalar& relaxation) {
   const QpStatus unverified = result_.soft_qp;
   const int m = result_.num_rows;
   for (int i = 0; i < num_inputs; ++i) {
@@ -386,7 +392,8 @@ QpStatus Planner<N, Scalar, MaxObstacles, MaxRows>::solveRelaxed() {
   }
   if (!std::isfinite(violation) || !inputs_.head(num_inputs).allFinite()) return unverified;
   const Scalar margin = std::sqrt(std::numeric_limits<Scalar>::epsilon()) * (scale + violation);
-  return solve(true, false, violation + margin);
+  relaxation = violation + margin;
+  return solve(true, false, relaxation);
 }
 
 // A refinement keeps the rows' sides so far, new rows start active. A new

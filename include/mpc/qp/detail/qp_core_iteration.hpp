@@ -1,5 +1,6 @@
 // QpCore solve: input checks, then the dual active-set iteration (most
-// violated constraint, dependent candidates, the infeasibility proof).
+// violated constraint, dependent candidates; their proofs are in
+// qp_core_verification.hpp).
 // Member definitions of mpc::detail::QpCore, included at the end of
 // <mpc/qp/detail/qp_core.hpp>.
 #pragma once
@@ -160,109 +161,6 @@ bool QpCore<Scalar>::mostViolated(int& constraint, int& sign) {
   return constraint >= 0;
 }
 
-// c (side `sign`) is dependent on the working set with weights p = direction_
-// (g_c ≈ Σ p_i g_i, g = side·N) and no inequality can give way (every p_i ≤ 0).
-// Then μ = (1, −p) is a dual ray: any feasible x has eᵀx ≤ Σμh for
-// e = Σμ_i g_i, so the problem is infeasible when even the smallest eᵀx over
-// the box lb ≤ x ≤ ub exceeds Σμh by more than the constraints' combined
-// tolerance (QpStatus::Infeasible). Entries of e at rounding level
-// (τd against Σ|μ_i||N_i|) count as zero; any other entry on a variable
-// unbounded in that direction leaves nothing proven. With c < 0 the working
-// set alone is tested, μ = −p (multipliersProveInfeasible).
-template <typename Scalar>
-bool QpCore<Scalar>::provesInfeasible(int c, int sign) {
-  const int q = ldl_.size();
-  const Scalar tol = settings_.primal_tolerance;
-  Scalar* residual = scratch_a_;  // e = Σ μ_i g_i
-  Scalar* size = scratch_b_;      // Σ |μ_i||N_i|
-  std::fill(residual, residual + n_, Scalar(0));
-  std::fill(size, size + n_, Scalar(0));
-  auto add = [&](int constraint, Scalar weight) {
-    if (constraint < n_) {
-      residual[constraint] += weight;
-      size[constraint] += std::abs(weight);
-    } else {
-      rowAxpy(constraint - n_, weight, residual);
-      rowMagnitudeAxpy(constraint - n_, std::abs(weight), size);
-    }
-  };
-  Scalar gap = Scalar(0);  // −Σμh
-  Scalar allowance = Scalar(0);
-  if (c >= 0) {
-    add(c, Scalar(sign));
-    gap = -Scalar(sign) * activeValue(c, sign);
-    allowance = tol * (normalNorm(c) + normalMagnitude(c, x_));
-  }
-  for (int i = 0; i < q; ++i) {
-    const int w = ws_constraint_[i];
-    const Scalar mu = -direction_[i];
-    add(w, mu * Scalar(ws_sign_[i]));
-    gap -= mu * Scalar(ws_sign_[i]) * activeValue(w, ws_sign_[i]);
-    allowance += std::abs(mu) * tol * (normalNorm(w) + normalMagnitude(w, x_));
-  }
-  // −min over the box of eᵀx = Σ_j max(−e_j lb_j, −e_j ub_j).
-  for (int j = 0; j < n_; ++j) {
-    const Scalar e = residual[j];
-    if (!(std::abs(e) > settings_.dual_tolerance * size[j])) continue;
-    const Scalar reach = e > Scalar(0) ? -e * lb_[j] : -e * ub_[j];
-    allowance += reach;
-  }
-  return gap > allowance && std::isfinite(gap) && std::isfinite(allowance);
-}
-
-// c (side `sign`) failed to join W: is it dependent in truth, or only by
-// the rounding an updated factor gathers? With the weights p = G⁻¹g of this
-// factor (direction_), the residual r = g_c − Σ p_i g_i has ‖r‖²_{H⁻¹} at
-// least the exact pivot, whatever p is; so a residual below the pivot
-// tolerance, after the rounding of r itself (at most (q + 2)ε Σ|p_i|‖N_i‖
-// in the 2-norm, times √(trace H⁻¹) ≥ √λmax(H⁻¹) in the H⁻¹ norm), proves
-// the dependence at O(q·n) instead of a rebuild's O(q²·n). False: only a
-// fresh factor can tell. Leaves column_ and direction_ for c.
-template <typename Scalar>
-bool QpCore<Scalar>::dependenceConfirmed(int c, int sign) {
-  const int q = ldl_.size();
-  Scalar diagonal;
-  gramColumn(c, sign, q, diagonal);
-  if (!(diagonal > Scalar(0)) || !(diagonal < std::numeric_limits<Scalar>::infinity())) {
-    return false;
-  }
-  ldl_.solve(column_, direction_);
-  Scalar* residual = scratch_a_;
-  std::fill(residual, residual + n_, Scalar(0));
-  Scalar size = Scalar(0);  // Σ |weight|·‖N‖ over the terms of r
-  auto add = [&](int constraint, Scalar weight) {
-    if (constraint < n_) {
-      residual[constraint] += weight;
-    } else {
-      rowAxpy(constraint - n_, weight, residual);
-    }
-    size += std::abs(weight) * normalNorm(constraint);
-  };
-  add(c, Scalar(sign));
-  for (int i = 0; i < q; ++i) add(ws_constraint_[i], -direction_[i] * Scalar(ws_sign_[i]));
-  multiplyByBlocks(residual, scratch_b_);
-  const Scalar squared = dotProduct(residual, scratch_b_, n_);
-  Scalar trace = Scalar(0);
-  for (int p = 0; p < n_; ++p) trace += inverse(p, p);
-  const Scalar rounding =
-      std::sqrt(trace) * Scalar(q + 2) * std::numeric_limits<Scalar>::epsilon() * size;
-  const Scalar distance = std::sqrt(std::max(squared, Scalar(0))) + rounding;
-  return distance <= std::sqrt(settings_.pivot_tolerance * diagonal);  // false for NaN
-}
-
-// A candidate optimum that fails its verification: on an infeasible
-// problem the multipliers grow along a dual ray until the cancellation in
-// x₀ − H⁻¹Nᵀλ hides every violation. They are tested as that ray,
-// inequalities' clamped at zero (any μ ≥ 0 makes a valid test).
-template <typename Scalar>
-bool QpCore<Scalar>::multipliersProveInfeasible() {
-  for (int i = 0; i < ldl_.size(); ++i) {
-    const bool equality = isEquality(ws_constraint_[i]);
-    direction_[i] = equality ? -lambda_star_[i] : -std::max(lambda_star_[i], Scalar(0));
-  }
-  return provesInfeasible(-1, 0);
-}
-
 template <typename Scalar>
 QpStatus QpCore<Scalar>::iterate() {
   multiplyByBlocks(f_, x_unc_);
@@ -289,6 +187,7 @@ QpStatus QpCore<Scalar>::iterate() {
 
   const Scalar dual_tol = settings_.dual_tolerance;
   bool multipliers_current = false;  // λ* and x already belong to the working set
+  int joined = -1;                   // the constraint the last change added, if that was all
   int verifications = 0;
   for (;;) {
     const int q = ldl_.size();
@@ -332,6 +231,12 @@ QpStatus QpCore<Scalar>::iterate() {
         if (!countIteration()) return QpStatus::IterationLimit;
         noteStep(step);
         for (int i = 0; i < q; ++i) lambda_star_[i] += step * (lambda_[i] - lambda_star_[i]);
+        // Leaving at once, a zero step after it joined: its multiplier's
+        // sign is rounding (a violated constraint's grows as it joins), and
+        // it would be violated and join again for ever. It is set aside.
+        const int leaving = ws_constraint_[blocking];
+        if (!(step > Scalar(0)) && leaving == joined) aside_[leaving] = 1;
+        joined = -1;
         removeAt(blocking);
         continue;
       }
@@ -377,8 +282,10 @@ QpStatus QpCore<Scalar>::iterate() {
       if (!mostViolated(c, sign)) return unverified();
     }
     if (!countIteration()) return QpStatus::IterationLimit;
+    joined = -1;
     if (tryAdd(c, sign, Scalar(0))) {
       endSwapRun();
+      joined = c;
       continue;
     }
     // A pivot that looks dependent may be rounding accumulated over many
@@ -421,11 +328,12 @@ QpStatus QpCore<Scalar>::iterate() {
         if (provesInfeasible(c, sign)) return QpStatus::Infeasible;
         // Not proven: c may be independent after all, only nearly parallel
         // (in the H⁻¹ metric) to the working set. A stale factor is rebuilt
-        // and the iteration repeated, once per c: the same unproven ray again
-        // after a rebuild goes round (x too rounded to prove anything, as for
-        // near-dependent rows in float). Otherwise c joins with any pivot
-        // above rounding, or is set aside for this solve (the verification
-        // still judges it) while the other constraints are looked at.
+        // and the iteration repeated, but not twice in a row for the same c:
+        // its unproven ray again after a rebuild goes round (x too rounded to
+        // prove anything, as for near-dependent rows in float). Otherwise c
+        // joins with any pivot above rounding, or is set aside for this solve
+        // (the verification still judges it) while the other constraints are
+        // looked at.
         if (updates_since_rebuild_ > 0 && c != unproven_) {
           unproven_ = c;
           const QpStatus rebuilt = rebuild();

@@ -1,5 +1,7 @@
 // QpCore verification: multipliers, the acceptance tests of QpStatus at the
-// returned point, Newton refinement, and the final status.
+// returned point, Newton refinement, the final status, and the proofs the
+// iteration asks for (infeasibility from a dual ray, a candidate's
+// dependence).
 // Member definitions of mpc::detail::QpCore, included at the end of
 // <mpc/qp/detail/qp_core.hpp>.
 #pragma once
@@ -15,13 +17,11 @@
 namespace mpc::detail {
 
 // y from λ* (y = side·λ*), and every bound of the working set exactly at its
-// side. A negative multiplier within n·ε·Y of zero is zero, Y the largest
-// |y_c|‖N_c‖∞ among the constraints coupled to it: that is the rounding
-// level of the Gram solve, which mixes the multipliers of constraints that
-// share a block of H, directly or through a chain (group_: union-find over
-// the blocks). A positive one is kept: it has the right sign, and zeroing
-// it would move its stationarity entry by as much, which in float (large
-// Y, as a soft QP's exact penalty gives) is beyond that entry's tolerance.
+// side. A multiplier within n·ε·Y of zero is zero, Y the largest |y_c|‖N_c‖∞
+// among the constraints coupled to it: that is the rounding level of the
+// Gram solve, which mixes the multipliers of constraints that share a block
+// of H, directly or through a chain (group_: union-find over the blocks).
+// A bound's may be restored by verify(), from its own entry.
 template <typename Scalar>
 void QpCore<Scalar>::setMultipliers() {
   const int q = ldl_.size();
@@ -78,9 +78,7 @@ void QpCore<Scalar>::setMultipliers() {
   for (int i = 0; i < q; ++i) {
     if (direction_[i] < Scalar(0)) continue;
     const Scalar level = rounding * largest[root(static_cast<int>(direction_[i]))];
-    if (lambda_star_[i] < Scalar(0) && -lambda_star_[i] * column_[i] <= level) {
-      lambda_star_[i] = Scalar(0);
-    }
+    if (std::abs(lambda_star_[i]) * column_[i] <= level) lambda_star_[i] = Scalar(0);
   }
   std::fill(bound_mult_, bound_mult_ + n_, Scalar(0));
   std::fill(row_mult_, row_mult_ + max_m_, Scalar(0));
@@ -131,6 +129,22 @@ Scalar QpCore<Scalar>::verify(bool may_refine) {
       rowAxpy(k, row_mult_[k], r);
       rowMagnitudeAxpy(k, std::abs(row_mult_[k]), size);
     }
+    // A held bound's multiplier is the one term it adds, to its own entry:
+    // taken as y_c − r_c it balances that entry exactly. It replaces the
+    // Gram solve's when both have the side's sign (or the bound is an
+    // equality): rounding that level zeroed (an exact penalty's large
+    // multipliers set it) or lost is restored; a sign is never changed.
+    for (int i = 0; i < q; ++i) {
+      const int c = ws_constraint_[i];
+      if (c >= n_) continue;
+      const Scalar balanced = bound_mult_[c] - r[c];
+      const Scalar multiplier = Scalar(ws_sign_[i]) * balanced;
+      if (!isEquality(c) && !(lambda_star_[i] >= Scalar(0) && multiplier >= Scalar(0))) continue;
+      size[c] += std::abs(balanced) - std::abs(bound_mult_[c]);
+      bound_mult_[c] = balanced;
+      lambda_star_[i] = multiplier;
+      r[c] = Scalar(0);
+    }
     // Stationarity entry by entry against its own terms' magnitude (the
     // componentwise backward error), and each bound's violation, or for a
     // held side its distance to it; a wrong-signed multiplier against the
@@ -163,8 +177,9 @@ Scalar QpCore<Scalar>::verify(bool may_refine) {
     for (int i = 0; i < n_; ++i) {
       const Scalar measured = std::abs(r[i]);
       if (measured > dual_tol * size[i]) size[i] += hessianMagnitude(i, x) - candidate_[i];
-      const Scalar allowance = dualAllowance(size[i]);
-      if (!(measured <= worst * allowance)) worst = std::max(worst, ratio(measured, allowance));
+      if (!(measured <= worst * (dual_tol * size[i]))) {
+        worst = std::max(worst, ratio(measured, dualAllowance(size[i])));
+      }
       if (!(measured <= residual)) residual = measured;  // NaN sticks
     }
     // Bounds: nothing to measure when pricing found x within every bound
@@ -268,6 +283,109 @@ QpStatus QpCore<Scalar>::finish(QpStatus status) {
   }
   info_.status = status;
   return status;
+}
+
+// c (side `sign`) is dependent on the working set with weights p = direction_
+// (g_c ≈ Σ p_i g_i, g = side·N) and no inequality can give way (every p_i ≤ 0).
+// Then μ = (1, −p) is a dual ray: any feasible x has eᵀx ≤ Σμh for
+// e = Σμ_i g_i, so the problem is infeasible when even the smallest eᵀx over
+// the box lb ≤ x ≤ ub exceeds Σμh by more than the constraints' combined
+// tolerance (QpStatus::Infeasible). Entries of e at rounding level
+// (τd against Σ|μ_i||N_i|) count as zero; any other entry on a variable
+// unbounded in that direction leaves nothing proven. With c < 0 the working
+// set alone is tested, μ = −p (multipliersProveInfeasible).
+template <typename Scalar>
+bool QpCore<Scalar>::provesInfeasible(int c, int sign) {
+  const int q = ldl_.size();
+  const Scalar tol = settings_.primal_tolerance;
+  Scalar* residual = scratch_a_;  // e = Σ μ_i g_i
+  Scalar* size = scratch_b_;      // Σ |μ_i||N_i|
+  std::fill(residual, residual + n_, Scalar(0));
+  std::fill(size, size + n_, Scalar(0));
+  auto add = [&](int constraint, Scalar weight) {
+    if (constraint < n_) {
+      residual[constraint] += weight;
+      size[constraint] += std::abs(weight);
+    } else {
+      rowAxpy(constraint - n_, weight, residual);
+      rowMagnitudeAxpy(constraint - n_, std::abs(weight), size);
+    }
+  };
+  Scalar gap = Scalar(0);  // −Σμh
+  Scalar allowance = Scalar(0);
+  if (c >= 0) {
+    add(c, Scalar(sign));
+    gap = -Scalar(sign) * activeValue(c, sign);
+    allowance = tol * (normalNorm(c) + normalMagnitude(c, x_));
+  }
+  for (int i = 0; i < q; ++i) {
+    const int w = ws_constraint_[i];
+    const Scalar mu = -direction_[i];
+    add(w, mu * Scalar(ws_sign_[i]));
+    gap -= mu * Scalar(ws_sign_[i]) * activeValue(w, ws_sign_[i]);
+    allowance += std::abs(mu) * tol * (normalNorm(w) + normalMagnitude(w, x_));
+  }
+  // −min over the box of eᵀx = Σ_j max(−e_j lb_j, −e_j ub_j).
+  for (int j = 0; j < n_; ++j) {
+    const Scalar e = residual[j];
+    if (!(std::abs(e) > settings_.dual_tolerance * size[j])) continue;
+    const Scalar reach = e > Scalar(0) ? -e * lb_[j] : -e * ub_[j];
+    allowance += reach;
+  }
+  return gap > allowance && std::isfinite(gap) && std::isfinite(allowance);
+}
+
+// c (side `sign`) failed to join W: is it dependent in truth, or only by
+// the rounding an updated factor gathers? With the weights p = G⁻¹g of this
+// factor (direction_), the residual r = g_c − Σ p_i g_i has ‖r‖²_{H⁻¹} at
+// least the exact pivot, whatever p is; so a residual below the pivot
+// tolerance, after the rounding of r itself (at most (q + 2)ε Σ|p_i|‖N_i‖
+// in the 2-norm, times √(trace H⁻¹) ≥ √λmax(H⁻¹) in the H⁻¹ norm), proves
+// the dependence at O(q·n) instead of a rebuild's O(q²·n). False: only a
+// fresh factor can tell. Leaves column_ and direction_ for c.
+template <typename Scalar>
+bool QpCore<Scalar>::dependenceConfirmed(int c, int sign) {
+  const int q = ldl_.size();
+  Scalar diagonal;
+  gramColumn(c, sign, q, diagonal);
+  if (!(diagonal > Scalar(0)) || !(diagonal < std::numeric_limits<Scalar>::infinity())) {
+    return false;
+  }
+  ldl_.solve(column_, direction_);
+  Scalar* residual = scratch_a_;
+  std::fill(residual, residual + n_, Scalar(0));
+  Scalar size = Scalar(0);  // Σ |weight|·‖N‖ over the terms of r
+  auto add = [&](int constraint, Scalar weight) {
+    if (constraint < n_) {
+      residual[constraint] += weight;
+    } else {
+      rowAxpy(constraint - n_, weight, residual);
+    }
+    size += std::abs(weight) * normalNorm(constraint);
+  };
+  add(c, Scalar(sign));
+  for (int i = 0; i < q; ++i) add(ws_constraint_[i], -direction_[i] * Scalar(ws_sign_[i]));
+  multiplyByBlocks(residual, scratch_b_);
+  const Scalar squared = dotProduct(residual, scratch_b_, n_);
+  Scalar trace = Scalar(0);
+  for (int p = 0; p < n_; ++p) trace += inverse(p, p);
+  const Scalar rounding =
+      std::sqrt(trace) * Scalar(q + 2) * std::numeric_limits<Scalar>::epsilon() * size;
+  const Scalar distance = std::sqrt(std::max(squared, Scalar(0))) + rounding;
+  return distance <= std::sqrt(settings_.pivot_tolerance * diagonal);  // false for NaN
+}
+
+// A candidate optimum that fails its verification: on an infeasible
+// problem the multipliers grow along a dual ray until the cancellation in
+// x₀ − H⁻¹Nᵀλ hides every violation. They are tested as that ray,
+// inequalities' clamped at zero (any μ ≥ 0 makes a valid test).
+template <typename Scalar>
+bool QpCore<Scalar>::multipliersProveInfeasible() {
+  for (int i = 0; i < ldl_.size(); ++i) {
+    const bool equality = isEquality(ws_constraint_[i]);
+    direction_[i] = equality ? -lambda_star_[i] : -std::max(lambda_star_[i], Scalar(0));
+  }
+  return provesInfeasible(-1, 0);
 }
 
 }  // namespace mpc::detail
