@@ -130,17 +130,21 @@ Scalar QpCore<Scalar>::verify(bool may_refine) {
       rowMagnitudeAxpy(k, std::abs(row_mult_[k]), size);
     }
     // A held bound's multiplier is the one term it adds, to its own entry:
-    // taken as y_c − r_c it balances that entry exactly. It replaces the
-    // Gram solve's when both have the side's sign (or the bound is an
-    // equality): rounding that level zeroed (an exact penalty's large
-    // multipliers set it) or lost is restored; a sign is never changed.
+    // taken as y_c − r_c it balances that entry. It replaces the Gram
+    // solve's when both have the side's sign (or the bound is an equality)
+    // and the old one is within the entry's new size, so that the
+    // subtraction's rounding is within its tolerance: what the rounding
+    // level zeroed (an exact penalty's large multipliers set it) or lost is
+    // restored; a sign is never changed.
     for (int i = 0; i < q; ++i) {
       const int c = ws_constraint_[i];
       if (c >= n_) continue;
       const Scalar balanced = bound_mult_[c] - r[c];
       const Scalar multiplier = Scalar(ws_sign_[i]) * balanced;
       if (!isEquality(c) && !(lambda_star_[i] >= Scalar(0) && multiplier >= Scalar(0))) continue;
-      size[c] += std::abs(balanced) - std::abs(bound_mult_[c]);
+      const Scalar balanced_size = size[c] - std::abs(bound_mult_[c]) + std::abs(balanced);
+      if (!(std::abs(bound_mult_[c]) <= balanced_size)) continue;
+      size[c] = balanced_size;
       bound_mult_[c] = balanced;
       lambda_star_[i] = multiplier;
       r[c] = Scalar(0);
