@@ -270,4 +270,5 @@ class Planner {
 
 #include <mpc/detail/planner_rows.hpp>
 #include <mpc/detail/planner_setup.hpp>
+#include <mpc/detail/planner_solve.hpp>
 #include <mpc/detail/planner_step.hpp>

@@ -1,0 +1,106 @@
+// Planner solves (member definitions, included at the end of <mpc/planner.hpp>):
+// the step QP of eq. 19, hard, soft or relaxed, within the step's budget, and
+// the warm start each solve begins from.
+#pragma once
+
+#include <mpc/detail/receding_horizon.hpp>
+#include <mpc/planner.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace mpc {
+
+// The step QP (eq. 19) over (Û, s). Hard: s has no price and no part in
+// the rows, so s = 0. Soft: min ½ÛᵀHÛ + fᵀÛ + ½ w s² + ρ s with every row
+// relaxed to aÛ + s ≥ lA; with ρ above the rows' multipliers the penalty is
+// exact, so a feasible hard QP gives s = 0 and the same Û. H is
+// blockdiag(H, w), so the directions are (H⁻¹aᵀ, 1/w). A relaxation > 0
+// solves the soft problem as the hard QP with every row moved to
+// aÛ ≥ lA − relaxation (solveRelaxed). Each solve may use what is left of
+// the step's budget.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+QpStatus Planner<N, Scalar, MaxObstacles, MaxRows>::solve(bool soft, bool warm, Scalar relaxation) {
+  const int m = rows_dropped_ ? 0 : result_.num_rows;
+  const bool priced = soft && !(relaxation > Scalar(0));
+  gradient_(slack) = priced ? config_.slack_penalty : Scalar(0);
+  rows_t_.row(slack).head(m).setConstant(priced ? Scalar(1) : Scalar(0));
+  hard_directions_.row(slack).head(m).setConstant(priced ? Scalar(1) / config_.slack_weight
+                                                         : Scalar(0));
+  QpStatus status = QpStatus::IterationLimit;
+  if (remaining_ > 0) {
+    if (warm) setWarmStart(result_.qp_solves > 0);
+    qp_.settings = config_.qp;
+    if (qp_.settings.max_iterations == 0 || qp_.settings.max_iterations > remaining_) {
+      qp_.settings.max_iterations = remaining_;
+    }
+    status = qp_.solveWithDirections(gradient_, lower_, upper_, rows_t_.leftCols(m).transpose(),
+                                     (row_lower_.head(m).array() - relaxation).matrix(),
+                                     row_upper_.head(m), hard_directions_.leftCols(m));
+    remaining_ -= qp_.info().iterations;
+    result_.active_set_changes += qp_.info().iterations;
+    ++result_.qp_solves;
+    result_.qp = qp_.info();
+  }
+  (soft ? result_.soft_qp : result_.hard_qp) = status;
+  if (status == QpStatus::Optimal) inputs_ = qp_.solution();
+  if (status == QpStatus::Optimal && relaxation > Scalar(0)) inputs_(slack) = relaxation;
+  return status;
+}
+
+// The soft problem when its own solve ends unverified: ρ, far above the
+// cost's multipliers (it must be, to be exact), leaves the cost's in its
+// rounding, which in float can exceed the tolerances. That solve's x (in
+// inputs_), clamped to the bounds, still reaches some violation s̄ of the
+// rows. With every row relaxed by s̄ (and a margin of √ε on the rows' scale,
+// the total left in `relaxation`) the hard QP is feasible at that x and
+// priced by the cost alone: the plan that tracks best while violating no row
+// by more than that x does. The last soft status stays if x is not finite.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+QpStatus Planner<N, Scalar, MaxObstacles, MaxRows>::solveRelaxed(Scalar& relaxation) {
+  const QpStatus unverified = result_.soft_qp;
+  const int m = result_.num_rows;
+  for (int i = 0; i < num_inputs; ++i) {
+    inputs_(i) = std::min(std::max(inputs_(i), lower_(i)), upper_(i));
+  }
+  Scalar violation = Scalar(0);
+  Scalar scale = Scalar(1);
+  for (int k = 0; k < m; ++k) {
+    const Scalar value = rows_t_.col(k).head(num_inputs).dot(inputs_.head(num_inputs));
+    violation = std::max(violation, row_lower_(k) - value);
+    scale = std::max(scale, std::abs(row_lower_(k)));
+  }
+  if (!std::isfinite(violation) || !inputs_.head(num_inputs).allFinite()) return unverified;
+  const Scalar margin = std::sqrt(std::numeric_limits<Scalar>::epsilon()) * (scale + violation);
+  relaxation = violation + margin;
+  return solve(true, false, relaxation);
+}
+
+// A refinement keeps the rows' sides so far, new rows start active. A new
+// step moves the bounds one stage forward (the receding horizon; the last
+// stage repeats) and gives a row the side its predecessor at the same
+// absolute time had.
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+void Planner<N, Scalar, MaxObstacles, MaxRows>::setWarmStart(bool same_step) {
+  const auto& last = qp_.activeSet();
+  const int m = result_.num_rows;
+  if (same_step) {
+    warm_.head(qp_vars) = last.head(qp_vars);
+    for (int k = 0; k < max_rows; ++k) {
+      const bool known = k < qp_.numRows();
+      warm_(qp_vars + k) = k >= m  ? static_cast<signed char>(0)
+                           : known ? last(qp_vars + k)
+                                   : static_cast<signed char>(QpSide::Lower);
+    }
+  } else {
+    detail::shiftStages<input_size>(last, elapsed_stages_, N, warm_);
+    warm_(slack) = 0;
+    for (int k = 0; k < max_rows; ++k) warm_(qp_vars + k) = 0;
+    detail::carryRowSides(result_.rows, m, last_rows_, last_row_sides_, last_num_rows_,
+                          elapsed_stages_, warm_.segment(qp_vars, max_rows));
+  }
+  qp_.setWarmStart(warm_);
+}
+
+}  // namespace mpc
