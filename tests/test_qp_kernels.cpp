@@ -128,6 +128,36 @@ TEST_CASE("QP kernels: dot products and finiteness tests", "[qp][kernels]") {
   }
 }
 
+// nonZeroEnd reads bits: −0 must count as zero, and a subnormal, NaN or
+// infinity (the sign bit aside, none is all zeros) as non-zero.
+template <typename Scalar>
+void checkNonZeroEnd() {
+  using limits = std::numeric_limits<Scalar>;
+  const Scalar values[] = {
+      Scalar(1),          -Scalar(2),          limits::denorm_min(), -limits::denorm_min(),
+      limits::infinity(), -limits::infinity(), limits::quiet_NaN(),  limits::max(),
+      limits::min()};
+  for (int n = 0; n <= 13; ++n) {
+    for (int last = -1; last < n; ++last) {  // −1: all zero
+      for (const Scalar value : values) {
+        CAPTURE(n, last, value);
+        // Zeros of both signs after `last`, the value at `last`, ones before.
+        std::vector<Scalar> a(static_cast<std::size_t>(n) + 1, Scalar(7));  // a guard past n
+        for (int j = 0; j < n; ++j) {
+          a[static_cast<std::size_t>(j)] =
+              j < last ? Scalar(1) : (j == last ? value : (j % 2 == 0 ? Scalar(0) : -Scalar(0)));
+        }
+        CHECK(mpc::detail::nonZeroEnd(a.data(), n) == last + 1);
+      }
+    }
+  }
+}
+
+TEST_CASE("QP kernels: a row's end is found past zeros of either sign", "[qp][kernels]") {
+  checkNonZeroEnd<float>();
+  checkNonZeroEnd<double>();
+}
+
 TEST_CASE("QP kernels: rows that end early are solved to KKT", "[qp][kernels][random]") {
   const int seed = GENERATE(range(0, 150));
   CAPTURE(seed);

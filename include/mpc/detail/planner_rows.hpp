@@ -206,10 +206,17 @@ bool Planner<N, Scalar, MaxObstacles, MaxRows>::addRow(int obstacle, int sample,
     hard_directions_.col(k).head(num_inputs).noalias() =
         full_->hinv_phi_t.middleCols(input_size * (sample - 1), input_size) * normal;
   } else {
-    for (int a = 0; a < input_size; ++a) {
-      const Scalar* column = axis_hinv_phi_t_.col(a * N + sample - 1).data();
-      Scalar* direction = hard_directions_.col(k).data() + a;
-      for (int j = 0; j < N; ++j) direction[input_size * j] = normal(a) * column[j];
+    // Stage by stage, its three entries next to each other (the normal's
+    // components held, one store after another).
+    const Scalar* x = axis_hinv_phi_t_.col(sample - 1).data();
+    const Scalar* y = axis_hinv_phi_t_.col(N + sample - 1).data();
+    const Scalar* z = axis_hinv_phi_t_.col(2 * N + sample - 1).data();
+    const Scalar nx = normal(0), ny = normal(1), nz = normal(2);
+    Scalar* direction = hard_directions_.col(k).data();
+    for (int j = 0; j < N; ++j, direction += input_size) {
+      direction[0] = nx * x[j];
+      direction[1] = ny * y[j];
+      direction[2] = nz * z[j];
     }
   }
   result_.rows[static_cast<std::size_t>(k)] = ObstacleRowInfo{obstacle, sample};

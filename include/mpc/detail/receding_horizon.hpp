@@ -38,10 +38,10 @@ template <typename Scalar, typename Phi, typename Row>
 Scalar obstacleRow(const Phi& phi, int sample, const Position<Scalar>& normal,
                    const Position<Scalar>& centre, Scalar radius, const State<Scalar>& x0, Scalar h,
                    Row&& row) {
-  row.setZero();
   for (int j = 0; j < sample; ++j) {
     row.template segment<input_size>(input_size * j) = phi(sample - 1 - j) * normal;
   }
+  row.tail(row.size() - input_size * sample).setZero();
   const Position<Scalar> free_position =
       x0.template head<3>() + (Scalar(sample) * h) * x0.template tail<3>();
   return radius + normal.dot(centre - free_position);
@@ -56,10 +56,11 @@ void carryRowSides(const Rows& rows, int num_rows, const Rows& last_rows, const 
   for (int k = 0; k < num_rows; ++k) {
     out(k) = 0;
     const auto& row = rows[static_cast<std::size_t>(k)];
-    for (int j = 0; j < last_num_rows; ++j) {
+    for (int j = last_num_rows - 1; j >= 0; --j) {  // the last such row's side
       const auto& before = last_rows[static_cast<std::size_t>(j)];
       if (before.obstacle == row.obstacle && before.sample == row.sample + stages) {
         out(k) = last_sides[static_cast<std::size_t>(j)];
+        break;
       }
     }
   }

@@ -83,7 +83,11 @@ QpStatus QpCore<Scalar>::solve(int m, RowsAccess<Scalar> rows, const Scalar* dir
   for (int k = 0; k < m_; ++k) {
     const Scalar* row = rows_.data + k * rows_.row_stride;
     int end = n_;
-    while (end > 0 && row[(end - 1) * rows_.col_stride] == Scalar(0)) --end;
+    if (rows_.col_stride == 1) {
+      end = nonZeroEnd(row, n_);
+    } else {
+      while (end > 0 && row[(end - 1) * rows_.col_stride] == Scalar(0)) --end;
+    }
     row_end_[k] = end;
     Scalar sum = Scalar(0);
     if (rows_.col_stride == 1) {
@@ -123,7 +127,8 @@ QpStatus QpCore<Scalar>::solve(int m, RowsAccess<Scalar> rows, const Scalar* dir
 
 // The constraint outside the working set (and not set aside) with the
 // largest violation over its normal's length, past the primal allowance
-// τp·(‖N‖ + |N|ᵀ|x|); under the smallest-index rule, the first one. Records A x.
+// τp·(‖N‖ + |N|ᵀ|x|); under the smallest-index rule, the first one. Records
+// A x of every row when none is violated (row_values_current_).
 template <typename Scalar>
 bool QpCore<Scalar>::mostViolated(int& constraint, int& sign) {
   const Scalar tol = settings_.primal_tolerance;
@@ -155,9 +160,19 @@ bool QpCore<Scalar>::mostViolated(int& constraint, int& sign) {
     consider(i, x_[i], lb_[i], ub_[i]);
   }
   if (m_ == 0) return constraint >= 0;
-  rowsTimes(x_, row_value_);
-  row_values_current_ = true;
-  for (int k = 0; k < m_; ++k) consider(n_ + k, row_value_[k], la_[k], ua_[k]);
+  // Rows that cannot be chosen (held or set aside) are not priced: the
+  // verification needs their values only once none is violated.
+  for (int k = 0; k < m_; ++k) {
+    if (active_[n_ + k] != 0 || aside_[n_ + k] > 0) continue;
+    row_value_[k] = rowDot(k, x_);
+    consider(n_ + k, row_value_[k], la_[k], ua_[k]);
+  }
+  row_values_current_ = constraint < 0;
+  if (row_values_current_) {
+    for (int k = 0; k < m_; ++k) {
+      if (active_[n_ + k] != 0 || aside_[n_ + k] > 0) row_value_[k] = rowDot(k, x_);
+    }
+  }
   return constraint >= 0;
 }
 

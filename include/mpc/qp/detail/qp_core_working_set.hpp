@@ -156,7 +156,14 @@ void QpCore<Scalar>::primalFromMultipliers() {
       const int b = block_of_[c];
       const int start = blockStart(b);
       const Scalar* column = inverseColumn(position_[c]);
-      for (int p = start; p < block_end_[b]; ++p) x_[order_[p]] -= weight * column[p - start];
+      const int size = block_end_[b] - start;
+      if (state_.block_step > 0) {  // interleaved blocks: the block's variables step evenly
+        const int step = state_.block_step;
+        Scalar* out = x_ + order_[start];
+        for (int p = 0; p < size; ++p) out[p * step] -= weight * column[p];
+      } else {
+        for (int p = 0; p < size; ++p) x_[order_[start + p]] -= weight * column[p];
+      }
     } else if (directions_ != nullptr) {
       addScaled<false>(-weight, directions_ + (c - n_) * direction_stride_, n_, x_);
     } else if (c - n_ < cached_ && have_direction_[c - n_]) {

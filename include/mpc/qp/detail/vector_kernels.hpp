@@ -10,6 +10,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <limits>
 #include <type_traits>
 
 namespace mpc::detail {
@@ -104,24 +107,6 @@ Scalar dotProduct(const Scalar* a, const Scalar* b, int n) {
 #endif
 }
 
-/// max |a_j| over n finite entries (0 for none).
-template <typename Scalar>
-Scalar largestMagnitude(const Scalar* a, int n) {
-#ifdef EIGEN_VECTORIZE
-  if (n == 0) return Scalar(0);
-  return Eigen::Map<const Eigen::Matrix<Scalar, Eigen::Dynamic, 1>>(a, n).cwiseAbs().maxCoeff();
-#else
-  Scalar big[4] = {};
-  int j = 0;
-  for (; j + 4 <= n; j += 4) {
-#pragma GCC unroll 4
-    for (int i = 0; i < 4; ++i) big[i] = std::max(big[i], std::abs(a[j + i]));
-  }
-  for (; j < n; ++j) big[0] = std::max(big[0], std::abs(a[j]));
-  return std::max(std::max(big[0], big[1]), std::max(big[2], big[3]));
-#endif
-}
-
 /// out += weight·a (absolute: out += weight·|a|), entry by entry. a and out
 /// are one array or do not overlap: the four-float path reads four entries
 /// of each before it writes.
@@ -181,6 +166,29 @@ bool allFiniteEntries(const Scalar* v, int n) {
   for (int k = 0; k < n; ++k) zero += v[k] - v[k];
   return zero == Scalar(0);
 #endif
+}
+
+/// One past the last entry of a[0, n) that is not ±0 (0 when all are).
+/// Entries are tested by their bits without the sign, four at a time: an
+/// integer OR and shift where a float comparison costs a compare, a flag
+/// transfer and a branch (NaN, never equal to 0, is not ±0 either).
+template <typename Scalar>
+int nonZeroEnd(const Scalar* a, int n) {
+  static_assert(std::numeric_limits<Scalar>::is_iec559, "nonZeroEnd reads IEEE 754 bits");
+  using Bits = std::conditional_t<sizeof(Scalar) == 4, std::uint32_t, std::uint64_t>;
+  static_assert(sizeof(Bits) == sizeof(Scalar), "nonZeroEnd: float or double");
+  const auto magnitude = [a](int j) {
+    Bits bits;
+    std::memcpy(&bits, a + j, sizeof bits);
+    return static_cast<Bits>(bits << 1);
+  };
+  int end = n;
+  while (end >= 4 &&
+         (magnitude(end - 1) | magnitude(end - 2) | magnitude(end - 3) | magnitude(end - 4)) == 0) {
+    end -= 4;
+  }
+  while (end > 0 && magnitude(end - 1) == 0) --end;
+  return end;
 }
 
 /// allFiniteEntries for any Eigen expression: a plain matrix by its storage,
