@@ -246,34 +246,36 @@ void Planner<N, Scalar, MaxObstacles, MaxRows>::collectRows(const StateVector& x
       longest = std::max(longest, detail::safeNorm(position(i) - position(i - 1)));
     }
   }
-  std::array<Scalar, static_cast<std::size_t>(MaxObstacles)> reach{};
+  // Per obstacle, the distance beyond which no sample can get a row: R +
+  // margin for any chord (R ≤ r + deviation + chord/2), and its square with
+  // room for rounding (infinite when the square is not finite).
+  constexpr auto count = static_cast<std::size_t>(MaxObstacles);
+  std::array<Scalar, count> limit{};
+  std::array<Scalar, count> far{};
   for (int o = 0; o < num_obstacles_; ++o) {
-    const auto& ob = obstacles_[static_cast<std::size_t>(o)];
-    reach[static_cast<std::size_t>(o)] =
+    const auto slot = static_cast<std::size_t>(o);
+    const auto& ob = obstacles_[slot];
+    const Scalar reach =
         longest + detail::safeNorm(Position<Scalar>(config_.sampling_time * ob.velocity));
+    limit[slot] = ob.radius + deviation_ + reach / Scalar(2) + config_.activation_margin;
+    far[slot] = Scalar(1.001) * limit[slot] * limit[slot];
   }
-  std::array<bool, static_cast<std::size_t>(MaxObstacles)> has_row{};
+  std::array<bool, count> has_row{};
   for (int i = 1; i <= last; ++i) {
     const Position<Scalar> point = points_.col(i - 1);
     for (int o = 0; o < num_obstacles_; ++o) {
-      if (config_.row_policy == ObstacleRowPolicy::FirstCollision &&
-          has_row[static_cast<std::size_t>(o)]) {
+      const auto slot = static_cast<std::size_t>(o);
+      if (config_.row_policy == ObstacleRowPolicy::FirstCollision && has_row[slot]) continue;
+      const Position<Scalar> offset = point - centreAt(o, i);
+      // By the squares first, exactly for what passes.
+      if (far[slot] < std::numeric_limits<Scalar>::infinity() && offset.squaredNorm() > far[slot]) {
         continue;
       }
-      const auto& ob = obstacles_[static_cast<std::size_t>(o)];
-      const Position<Scalar> offset = point - centreAt(o, i);
-      const Scalar limit = ob.radius + deviation_ + reach[static_cast<std::size_t>(o)] / Scalar(2) +
-                           config_.activation_margin;
-      // Beyond R + margin for any chord (R ≤ r + deviation + chord/2): by the
-      // squares first, with room for their rounding (and only while the
-      // limit's square is finite), exactly otherwise.
-      const Scalar far = Scalar(1.001) * limit * limit;
-      if (far < std::numeric_limits<Scalar>::infinity() && offset.squaredNorm() > far) continue;
       const Scalar distance = detail::safeNorm(offset);
-      if (!(distance < limit)) continue;
+      if (!(distance < limit[slot])) continue;
       const Scalar radius = rowRadius(o, neighbourChord(o, i, position));
       if (distance >= radius + config_.activation_margin) continue;
-      if (addRow(o, i, point, radius, x0)) has_row[static_cast<std::size_t>(o)] = true;
+      if (addRow(o, i, point, radius, x0)) has_row[slot] = true;
     }
   }
 }

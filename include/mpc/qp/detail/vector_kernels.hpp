@@ -52,11 +52,12 @@ Scalar mulAdd(Scalar a, Scalar b, Scalar c) {
 #if !defined(EIGEN_VECTORIZE) && defined(__GNUC__) && defined(__ARM_ARCH_PROFILE) && \
     __ARM_ARCH_PROFILE == 'M' && defined(__ARM_FP) && (__ARM_FP & 4)
 #define MPC_DETAIL_FOUR_FLOAT_MOVES 1
-/// Four consecutive floats from each of p and q, moved by one VLDMIA each
-/// (and stored by one VSTMIA, fourStore) that advances the pointer: one
-/// instruction where GCC emits four VLDR or VSTR (the Cortex-M4 manual lists
-/// 1 + N cycles for VLDM and VSTM, 2 for each VLDR and VSTR). The registers
-/// are fixed, s8–s15 (caller-saved), for VLDM needs a run of them.
+/// Four consecutive floats from each of p and q (from p alone: fourLoad),
+/// moved by one VLDMIA each (and stored by one VSTMIA, fourStore) that
+/// advances the pointer: one instruction where GCC emits four VLDR or VSTR
+/// (the Cortex-M4 manual lists 1 + N cycles for VLDM and VSTM, 2 for each
+/// VLDR and VSTR). The registers are fixed, s8–s15 (caller-saved), for VLDM
+/// needs a run of them.
 inline void fourLoads(const float*& p, float (&x)[4], const float*& q, float (&y)[4]) {
   const auto& from_p = *reinterpret_cast<const float(*)[4]>(p);
   const auto& from_q = *reinterpret_cast<const float(*)[4]>(q);
@@ -68,6 +69,13 @@ inline void fourLoads(const float*& p, float (&x)[4], const float*& q, float (&y
       : "m"(from_p), "m"(from_q));
   x[0] = x0, x[1] = x1, x[2] = x2, x[3] = x3;
   y[0] = y0, y[1] = y1, y[2] = y2, y[3] = y3;
+}
+
+inline void fourLoad(const float*& p, float (&x)[4]) {
+  const auto& from_p = *reinterpret_cast<const float(*)[4]>(p);
+  register float x0 asm("s8"), x1 asm("s9"), x2 asm("s10"), x3 asm("s11");
+  asm("vldmia %[p]!, {s8-s11}" : [p] "+r"(p), "=t"(x0), "=t"(x1), "=t"(x2), "=t"(x3) : "m"(from_p));
+  x[0] = x0, x[1] = x1, x[2] = x2, x[3] = x3;
 }
 
 inline void fourStore(float*& p, const float (&in)[4]) {
@@ -155,6 +163,17 @@ bool allFiniteEntries(const Scalar* v, int n) {
 #else
   Scalar sum[4] = {};
   int j = 0;
+#ifdef MPC_DETAIL_FOUR_FLOAT_MOVES
+  if constexpr (std::is_same_v<Scalar, float>) {
+    const float* p = v;
+    for (; j + 4 <= n; j += 4) {
+      float x[4];
+      fourLoad(p, x);
+#pragma GCC unroll 4
+      for (int i = 0; i < 4; ++i) sum[i] += x[i];
+    }
+  }
+#endif
   for (; j + 4 <= n; j += 4) {
 #pragma GCC unroll 4
     for (int i = 0; i < 4; ++i) sum[i] += v[j + i];
