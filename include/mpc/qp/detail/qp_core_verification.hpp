@@ -17,7 +17,7 @@
 namespace mpc::detail {
 
 // y from λ* (y = side·λ*), and every bound of the working set exactly at its
-// side. A multiplier within n·ε·Y of zero is zero, Y the largest |y_c|‖N_c‖
+// side. A multiplier within n·ε·Y of zero is zero, Y the largest |y_c|‖N_c‖∞
 // among the constraints coupled to it: that is the rounding level of the
 // Gram solve, which mixes the multipliers of constraints that share a block
 // of H, directly or through a chain (group_: union-find over the blocks).
@@ -31,7 +31,7 @@ void QpCore<Scalar>::setMultipliers() {
     return b;
   };
   for (int b = 0; b < blocks; ++b) group_[b] = b;
-  // Per member: ‖N‖ in column_, the first block it touches in direction_
+  // Per member: ‖N‖∞ in column_, the first block it touches in direction_
   // (−1: none), its blocks joined into one group. A row touches a block when
   // one of the block's variables has a non-zero entry: for the MPC's rows the
   // first variable of each axis already does.
@@ -46,7 +46,9 @@ void QpCore<Scalar>::setMultipliers() {
       const Scalar* row = rows_.data + k * rows_.row_stride;
       const Eigen::Index stride = rows_.col_stride;
       const int end = row_end_[k];
-      height = row_norm_[k];
+      height = stride == 1 ? largestMagnitude(row, end) : Scalar(0);
+      for (int j = 0; stride != 1 && j < end; ++j)
+        height = std::max(height, std::abs(row[j * stride]));
       for (int b = 0; b < blocks && height > Scalar(0); ++b) {
         bool touched = false;
         for (int p = blockStart(b); p < block_end_[b] && !touched; ++p) {

@@ -115,6 +115,24 @@ Scalar dotProduct(const Scalar* a, const Scalar* b, int n) {
 #endif
 }
 
+/// max |a_j| over n finite entries (0 for none).
+template <typename Scalar>
+Scalar largestMagnitude(const Scalar* a, int n) {
+#ifdef EIGEN_VECTORIZE
+  if (n == 0) return Scalar(0);
+  return Eigen::Map<const Eigen::Matrix<Scalar, Eigen::Dynamic, 1>>(a, n).cwiseAbs().maxCoeff();
+#else
+  Scalar big[4] = {};
+  int j = 0;
+  for (; j + 4 <= n; j += 4) {
+#pragma GCC unroll 4
+    for (int i = 0; i < 4; ++i) big[i] = std::max(big[i], std::abs(a[j + i]));
+  }
+  for (; j < n; ++j) big[0] = std::max(big[0], std::abs(a[j]));
+  return std::max(std::max(big[0], big[1]), std::max(big[2], big[3]));
+#endif
+}
+
 /// out += weight·a (absolute: out += weight·|a|), entry by entry. a and out
 /// are one array or do not overlap: the four-float path reads four entries
 /// of each before it writes.
