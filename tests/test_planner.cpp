@@ -26,6 +26,7 @@
 #include <memory>
 #include <random>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 using plantest::MatrixX;
@@ -793,10 +794,10 @@ TEST_CASE("planner: previous-plan and braking fallbacks when the soft QP fails",
   // The soft QP cannot fail on a sane problem. A vehicle inside a 1 km sphere
   // with an absurd (but finite, so valid) slack price of 1e300 and a budget
   // of 20 changes (the obstacle-free first step takes 10) drives the soft
-  // solve into the step's budget, before an unverified answer could be
-  // solved again relaxed; then the planner must fall back to the previous
-  // plan shifted by one step, or, with no plan yet, brake, and say which
-  // failure it was (Braking / PreviousPlanUsed, or BudgetExhausted).
+  // solve into its half of the budget and the relaxed solve that takes over
+  // into the other; then the planner must fall back to the previous plan
+  // shifted by one step, or, with no plan yet, brake, and say which failure
+  // it was (Braking / PreviousPlanUsed, or BudgetExhausted).
   Config config;
   config.slack_penalty = 1e300;
   config.active_set_budget = 20;
@@ -876,6 +877,61 @@ TEST_CASE("planner: previous-plan and braking fallbacks when the soft QP fails",
     CHECK(planner->step(bad, ref) == mpc::PlannerStatus::InvalidState);
     CHECK(planner->result().fallback == mpc::Fallback::Braking);
     checkCommandSane(*planner, config);
+  }
+}
+
+namespace {
+// One step deep inside a sphere (radius 1 km or 30 m) with a slack price so
+// large (1e300 in double, 1e30 in float) that the soft solve never verifies:
+// it spends its half of the default budget, and the relaxed solve, started
+// from its last iterate and working set, plans within the other half.
+template <typename Scalar>
+void checkSoftSolveHandsOver(bool with_previous_plan, Scalar radius, Scalar centre_z) {
+  mpc::PlannerConfig<Scalar> config;
+  config.slack_penalty = std::is_same<Scalar, float>::value ? Scalar(1e30) : Scalar(1e300);
+  auto planner = std::make_unique<mpc::Planner<kN, Scalar>>(config);
+  REQUIRE(planner->setupStatus() == mpc::PlannerSetupStatus::Success);
+  mpc::State<Scalar> x;
+  x << 0, 0, Scalar(0.2), Scalar(0.3), 0, 0;
+  const mpc::Lemniscate<Scalar> path;
+  Eigen::Matrix<Scalar, 3, kN> ref;
+  mpc::sampleHorizon(path, Scalar(0), Scalar(0.2), ref);
+  if (with_previous_plan) {
+    REQUIRE(planner->step(x, ref) == mpc::PlannerStatus::Success);
+    x = planner->result().predicted_states.col(0);
+    mpc::sampleHorizon(path, Scalar(0.2), Scalar(0.2), ref);
+  }
+  mpc::Obstacle<Scalar> sphere;
+  sphere.centre = mpc::Position<Scalar>(0, 0, centre_z);
+  sphere.radius = radius;
+  REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<Scalar>>{sphere}) ==
+          mpc::PlannerSetupStatus::Success);
+  const auto status = planner->step(x, ref);
+  const auto& res = planner->result();
+  INFO("status " << mpc::toString(status) << ", soft " << mpc::toString(res.soft_qp) << ", changes "
+                 << res.active_set_changes);
+  CHECK(status == mpc::PlannerStatus::InsideObstacle);
+  CHECK(res.fallback == mpc::Fallback::SoftRows);
+  CHECK(res.soft_qp == mpc::QpStatus::Optimal);
+  CHECK(res.qp_solves >= 2);
+  CHECK(res.active_set_changes <= 10 * (3 * kN + 1));
+  CHECK(res.command.allFinite());
+  CHECK(plantest::withinBounds<Scalar>(res.command, config.input_lower, config.input_upper));
+}
+}  // namespace
+
+TEST_CASE("planner: a soft solve that runs out of its half of the budget hands over to the "
+          "relaxed solve",
+          "[planner][fallback][budget]") {
+  // A soft solve can go on without verifying for as long as it is let (so can
+  // float's deep inside a large sphere, where ρ's scale drowns the cost's
+  // multipliers); the relaxed solve must still get its turn within the step.
+  for (const bool previous : {false, true}) {
+    INFO("previous plan " << previous);
+    checkSoftSolveHandsOver<double>(previous, 1e3, 0.75);
+    checkSoftSolveHandsOver<double>(previous, 30, 5);
+    checkSoftSolveHandsOver<float>(previous, 1e3F, 0.75F);
+    checkSoftSolveHandsOver<float>(previous, 30, 5);
   }
 }
 

@@ -19,7 +19,7 @@ namespace mpc {
 // blockdiag(H, w), so the directions are (H⁻¹aᵀ, 1/w). A relaxation > 0
 // solves the soft problem as the hard QP with every row moved to
 // aÛ ≥ lA − relaxation (solveRelaxed). Each solve may use what is left of
-// the step's budget.
+// the step's budget (a priced soft solve in coarse precision half of it).
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 QpStatus Planner<N, Scalar, MaxObstacles, MaxRows>::solve(bool soft, bool warm, Scalar relaxation) {
   const int m = rows_dropped_ ? 0 : result_.num_rows;
@@ -32,8 +32,16 @@ QpStatus Planner<N, Scalar, MaxObstacles, MaxRows>::solve(bool soft, bool warm, 
   if (remaining_ > 0) {
     if (warm) setWarmStart(result_.qp_solves > 0);
     qp_.settings = config_.qp;
-    if (qp_.settings.max_iterations == 0 || qp_.settings.max_iterations > remaining_) {
-      qp_.settings.max_iterations = remaining_;
+    // Where ρ's rounding ρε exceeds √ε (float at the default ρ, or any
+    // precision at an extreme ρ) the cost's multipliers drown in it and a
+    // priced soft solve may fail its verification for long: it gets half of
+    // what is left, and the other half is for the relaxed solve that takes
+    // over from its last iterate, and for the refinements.
+    constexpr Scalar eps = std::numeric_limits<Scalar>::epsilon();
+    const bool coarse = priced && config_.slack_penalty * eps > std::sqrt(eps);
+    const int allowed = coarse ? remaining_ - remaining_ / 2 : remaining_;
+    if (qp_.settings.max_iterations == 0 || qp_.settings.max_iterations > allowed) {
+      qp_.settings.max_iterations = allowed;
     }
     status = qp_.solveWithDirections(gradient_, lower_, upper_, rows_t_.leftCols(m).transpose(),
                                      (row_lower_.head(m).array() - relaxation).matrix(),
@@ -49,14 +57,14 @@ QpStatus Planner<N, Scalar, MaxObstacles, MaxRows>::solve(bool soft, bool warm, 
   return status;
 }
 
-// The soft problem when its own solve ends unverified: ρ, far above the
-// cost's multipliers (it must be, to be exact), leaves the cost's in its
-// rounding, which in float can exceed the tolerances. That solve's x (in
-// inputs_), clamped to the bounds, still reaches some violation s̄ of the
-// rows. With every row relaxed by s̄ (and a margin of √ε on the rows' scale,
-// the total left in `relaxation`) the hard QP is feasible at that x and
-// priced by the cost alone: the plan that tracks best while violating no row
-// by more than that x does. The last soft status stays if x is not finite.
+// The soft problem when its own solve ends unverified or runs out of its half
+// of the budget: ρ, far above the cost's multipliers (it must be, to be
+// exact), leaves the cost's in its rounding, which in float can exceed the
+// tolerances. That solve's last x (in inputs_), clamped to the bounds, still
+// reaches some violation s̄ of the rows. With every row relaxed by s̄ (and a margin of √ε on the
+// rows' scale, the total left in `relaxation`) the hard QP is feasible at that x and priced by the
+// cost alone: the plan that tracks best while violating no row by more than that x does, solved
+// from that solve's working set. The last soft status stays if x is not finite.
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 QpStatus Planner<N, Scalar, MaxObstacles, MaxRows>::solveRelaxed(Scalar& relaxation) {
   const QpStatus unverified = result_.soft_qp;
@@ -74,7 +82,7 @@ QpStatus Planner<N, Scalar, MaxObstacles, MaxRows>::solveRelaxed(Scalar& relaxat
   if (!std::isfinite(violation) || !inputs_.head(num_inputs).allFinite()) return unverified;
   const Scalar margin = std::sqrt(std::numeric_limits<Scalar>::epsilon()) * (scale + violation);
   relaxation = violation + margin;
-  return solve(true, false, relaxation);
+  return solve(true, true, relaxation);
 }
 
 // A refinement keeps the rows' sides so far, new rows start active. A new

@@ -174,7 +174,7 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::stepLoaded(Scalar time,
   Scalar relaxation = Scalar(0);
   const auto solveStep = [&](bool warm) {
     if (relaxation > Scalar(0)) {
-      const QpStatus qp = solve(true, false, relaxation);
+      const QpStatus qp = solve(true, warm, relaxation);
       if (qp != QpStatus::Infeasible) return qp;
       relaxation = Scalar(0);
     }
@@ -194,8 +194,9 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::stepLoaded(Scalar time,
       }
       qp = solve(soft, false);
     }
-    if (soft && (qp == QpStatus::Inaccurate || qp == QpStatus::NumericalError ||
-                 qp == QpStatus::RebuildLimit)) {
+    if (soft &&
+        (qp == QpStatus::Inaccurate || qp == QpStatus::NumericalError ||
+         qp == QpStatus::RebuildLimit || (qp == QpStatus::IterationLimit && remaining_ > 0))) {
       inputs_ = qp_.solution();
       qp = solveRelaxed(relaxation);
       if (qp != QpStatus::Optimal) relaxation = Scalar(0);
