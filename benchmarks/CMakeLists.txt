@@ -2,6 +2,8 @@
 #
 #   qp_replay     benchmarks/qp_replay.cpp, a plain executable (no Google
 #                 Benchmark) that replays recorded QP sequences (*.qpseq)
+#   escape_runs   benchmarks/escape_runs.cpp, a plain executable: seeded
+#                 closed-loop runs that stress the fallbacks, counted
 #   bench_<name>  every benchmarks/bench_*.cpp, one Google Benchmark
 #                 executable each (the file provides BENCHMARK_MAIN())
 #   record_run.cpp  the step-QP recordings bench_qp replays (a library)
@@ -23,6 +25,10 @@ endfunction()
 if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/qp_replay.cpp")
   add_executable(qp_replay qp_replay.cpp)
   mpc_benchmark_common(qp_replay)
+endif()
+if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/escape_runs.cpp")
+  add_executable(escape_runs escape_runs.cpp)
+  mpc_benchmark_common(escape_runs)
 endif()
 
 file(GLOB MPC_BENCH_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp")
