@@ -61,10 +61,11 @@ QpStatus Planner<N, Scalar, MaxObstacles, MaxRows>::solve(bool soft, bool warm, 
 // of the budget: ρ, far above the cost's multipliers (it must be, to be
 // exact), leaves the cost's in its rounding, which in float can exceed the
 // tolerances. That solve's last x (in inputs_), clamped to the bounds, still
-// reaches some violation s̄ of the rows. With every row relaxed by s̄ (and a margin of √ε on the
-// rows' scale, the total left in `relaxation`) the hard QP is feasible at that x and priced by the
-// cost alone: the plan that tracks best while violating no row by more than that x does, solved
-// from that solve's working set. The last soft status stays if x is not finite.
+// reaches some violation s̄ of the rows. With every row relaxed by s̄ (and a
+// margin of √ε on the rows' scale, the total left in `relaxation`) the hard
+// QP is feasible at that x and priced by the cost alone: the plan that tracks
+// best while violating no row by more than that x does, solved from that
+// solve's working set. The last soft status stays if x is not finite.
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 QpStatus Planner<N, Scalar, MaxObstacles, MaxRows>::solveRelaxed(Scalar& relaxation) {
   const QpStatus unverified = result_.soft_qp;
