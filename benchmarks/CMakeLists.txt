@@ -3,7 +3,7 @@
 #   qp_replay     benchmarks/qp_replay.cpp, a plain executable (no Google
 #                 Benchmark) that replays recorded QP sequences (*.qpseq)
 #   escape_runs   benchmarks/escape_runs.cpp, a plain executable: seeded
-#                 closed-loop runs that stress the fallbacks, counted
+#                 adversarial closed-loop runs; prints the fallback counts
 #   bench_<name>  every benchmarks/bench_*.cpp, one Google Benchmark
 #                 executable each (the file provides BENCHMARK_MAIN())
 #   record_run.cpp  the step-QP recordings bench_qp replays (a library)
