@@ -8,7 +8,7 @@
 // or braking) and the runs with any, soft-row steps, steps that ran out of
 // budget, runs that entered a sphere from outside (checked at 8 points a
 // step) and runs that end inside, and the steps whose command was not
-// finite or not within the bounds (always 0).
+// finite or not within the bounds. Exits with 1 if there was any such step.
 //
 //   escape_runs [FIRST_SEED] [COUNT]     (default 0 400)
 #include <mpc/model.hpp>
@@ -194,7 +194,7 @@ void fly(const Scenario& sc, Tally& tally) {
 }
 
 template <int N, typename Scalar>
-void report(int first, int count) {
+long report(int first, int count) {
   Tally tally;
   for (int seed = first; seed < first + count; ++seed) fly<N, Scalar>(makeScenario(seed), tally);
   std::printf(
@@ -204,6 +204,7 @@ void report(int first, int count) {
       tally.soft_steps, tally.budget_steps, tally.entered_runs, tally.inside_at_end,
       tally.bad_commands);
   std::fflush(stdout);
+  return tally.bad_commands;
 }
 
 }  // namespace
@@ -211,9 +212,7 @@ void report(int first, int count) {
 int main(int argc, char** argv) {
   const int first = argc > 1 ? std::atoi(argv[1]) : 0;
   const int count = argc > 2 ? std::atoi(argv[2]) : 400;
-  report<10, float>(first, count);
-  report<10, double>(first, count);
-  report<20, float>(first, count);
-  report<20, double>(first, count);
-  return 0;
+  const long bad = report<10, float>(first, count) + report<10, double>(first, count) +
+                   report<20, float>(first, count) + report<20, double>(first, count);
+  return bad == 0 ? 0 : 1;
 }
