@@ -789,6 +789,65 @@ TEST_CASE("planner: from a sphere's centre a float planner escapes the way it go
   CHECK(outside20 <= 8);
 }
 
+namespace {
+
+// A vehicle at rest 3.8 m inside a sphere of 25 m and 7.1 m inside one of
+// 44 m that overlaps it (their normals there at cos −0.8), the reference
+// held where it starts: the steps until it is outside both, and the
+// commands' sign flips (an entry changing sign by more than 0.25) until then.
+template <int N, typename Scalar>
+std::pair<int, int> escapeFromLens() {
+  using Vector = Eigen::Matrix<Scalar, 3, 1>;
+  auto planner = std::make_unique<mpc::Planner<N, Scalar>>();
+  std::vector<mpc::Obstacle<Scalar>> spheres(2);
+  spheres[0].centre = Vector(Scalar(-7.185), Scalar(12.207), Scalar(3.019));
+  spheres[0].radius = Scalar(25.263);
+  spheres[1].centre = Vector(Scalar(26.642), Scalar(-25.982), Scalar(-19.442));
+  spheres[1].radius = Scalar(43.990);
+  REQUIRE(planner->setObstacles(spheres) == mpc::PlannerSetupStatus::Success);
+  Eigen::Matrix<Scalar, 6, 1> x;
+  x << Scalar(10.303), 0, 1, 0, 0, 0;
+  Eigen::Matrix<Scalar, 3, N> reference;
+  for (int j = 0; j < N; ++j) reference.col(j) = x.template head<3>();
+  Vector last = Vector::Zero();
+  int flips = 0;
+  for (int k = 0; k < 40; ++k) {
+    planner->step(x, reference);
+    const Vector command = planner->result().command;
+    for (int a = 0; a < 3; ++a) flips += command(a) * last(a) < Scalar(-0.25);
+    last = command;
+    x = plantest::integrate<Scalar>(x, command, Scalar(0.2));
+    bool outside = true;
+    for (const auto& sphere : spheres) {
+      outside = outside && (x.template head<3>() - sphere.centre).norm() >= sphere.radius;
+    }
+    if (outside) return {k, flips};
+  }
+  return {-1, flips};
+}
+
+}  // namespace
+
+TEST_CASE("planner: inside two overlapping spheres the soft rows lead out of both",
+          "[planner][obstacles]") {
+  // One slack shared equally by every row priced the worst violation, set
+  // by the first samples, which barely move: the plan pushed against
+  // whichever sphere was worst at the time, the commands flipped between
+  // the two ways out (62–170 flips) and the vehicle was out after 50–54
+  // steps, in float at N = 20 not in 150. With the row of sample i relaxed
+  // by s/min(i, 10) it leaves sideways, out of both, in about 20.
+  const auto check = [](std::pair<int, int> run) {
+    const auto [outside_at, flips] = run;
+    CHECK(outside_at >= 0);
+    CHECK(outside_at <= 25);
+    CHECK(flips <= 20);
+  };
+  check(escapeFromLens<10, double>());
+  check(escapeFromLens<20, double>());
+  check(escapeFromLens<10, float>());
+  check(escapeFromLens<20, float>());
+}
+
 TEST_CASE("planner: previous-plan and braking fallbacks when the soft QP fails",
           "[planner][fallback]") {
   // The soft QP cannot fail on a sane problem. A vehicle inside a 1 km sphere

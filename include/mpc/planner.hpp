@@ -155,9 +155,15 @@ class Planner {
  private:
   // The QP has the 3N inputs and one slack s ≥ 0 for the obstacle rows.
   // The hard problem gives s no price and no part in the rows, so s = 0;
-  // the soft one prices it and relaxes every row by it. One solver, one H.
+  // the soft one prices it and relaxes every row by it, the row of sample i
+  // of a sphere the vehicle is inside by s/min(i, 10). One solver, one H.
   static constexpr int qp_vars = num_inputs + 1;
   static constexpr int slack = num_inputs;  ///< index of s
+  /// Inside a sphere its row of sample i takes s/min(i, 10) (slack_share_):
+  /// beyond ten the shares span more than a decade, and float's soft solves
+  /// at N = 20 fell back more often (docs/performance.md, adversarial
+  /// closed-loop runs).
+  static constexpr int max_slack_divisor = 10;
   using Solver = QpSolver<Scalar, qp_vars, max_rows, N>;
   using QpVector = detail::Vector<Scalar, qp_vars>;
   // Rows are stored transposed, one per column: built contiguously, and
@@ -244,11 +250,13 @@ class Planner {
   QpVector gradient_;  ///< f, then the slack's price (0 in the hard QP)
   QpVector inputs_;    ///< Û being evaluated, then s
   detail::Matrix<Scalar, position_size, N> points_;  ///< 3×N, linearisation point per sample
-  RowsTransposed rows_t_;            ///< obstacle rows aᵀ, then the slack's coefficient
-  RowsTransposed hard_directions_;   ///< H⁻¹aᵀ per row, slack entry 0
-  RowBounds row_lower_, row_upper_;  ///< r + nᵀ(O − C A^i x₀) and +inf
-  typename Solver::ActiveSet warm_;  ///< shifted active set for the next solve
-  int remaining_ = 0;                ///< active-set changes left this step
+  RowsTransposed rows_t_;                    ///< obstacle rows aᵀ, then the slack's coefficient
+  RowsTransposed hard_directions_;           ///< H⁻¹aᵀ per row, slack entry 0
+  RowBounds row_lower_, row_upper_;          ///< r + nᵀ(O − C A^i x₀) and +inf
+  RowBounds slack_share_;                    ///< each row's part of s: 1, or 1/min(i, 10) inside
+  std::array<bool, MaxObstacles> inside_{};  ///< the measured position is inside sphere o
+  typename Solver::ActiveSet warm_;          ///< shifted active set for the next solve
+  int remaining_ = 0;                        ///< active-set changes left this step
   bool row_overflow_ = false;
   bool rows_dropped_ = false;  ///< this step's hard QP was solved without its rows
   // The clock: the last step's time (the previous plan starts there) and how

@@ -200,6 +200,9 @@ bool Planner<N, Scalar, MaxObstacles, MaxRows>::addRow(int obstacle, int sample,
   Position<Scalar> normal;
   tangentNormal(point, centre, fallback, normal);
   rows_t_(slack, k) = Scalar(0);
+  slack_share_(k) = inside_[static_cast<std::size_t>(obstacle)]
+                        ? Scalar(1) / Scalar(std::min(sample, max_slack_divisor))
+                        : Scalar(1);
   row_lower_(k) = detail::obstacleRow(phi_, sample, normal, centre, radius, x0,
                                       config_.sampling_time, rows_t_.col(k).head(num_inputs));
   if (full_) {

@@ -13,21 +13,33 @@
 namespace mpc {
 
 // The step QP (eq. 19) over (Û, s). Hard: s has no price and no part in
-// the rows, so s = 0. Soft: min ½ÛᵀHÛ + fᵀÛ + ½ w s² + ρ s with every row
-// relaxed to aÛ + s ≥ lA; with ρ above the rows' multipliers the penalty is
-// exact, so a feasible hard QP gives s = 0 and the same Û. H is
-// blockdiag(H, w), so the directions are (H⁻¹aᵀ, 1/w). A relaxation > 0
-// solves the soft problem as the hard QP with every row moved to
-// aÛ ≥ lA − relaxation (solveRelaxed). Each solve may use what is left of
-// the step's budget (a priced soft solve in coarse precision half of it).
+// the rows, so s = 0. Soft: min ½ÛᵀHÛ + fᵀÛ + ½ w s² + ρ s with each row
+// relaxed to aÛ + c s ≥ lA (c: slack_share_); with ρ above the rows'
+// multipliers the penalty is exact, so a feasible hard QP gives s = 0 and
+// the same Û. One s for every row makes the penalty the worst violation.
+// Outside, c = 1: the samples about to be flown count as much as any.
+// Inside a sphere, its row of sample i has c = 1/min(i, 10): with c = 1 the
+// first samples, which the vehicle can hardly move, would set s and the
+// rest of the horizon could stay as deep inside; falling shares ask the
+// later samples to be that much less inside, so the plan comes out along
+// the horizon, and the rows of overlapping spheres pull out together
+// (sideways out of their lens) instead of in turn. H is blockdiag(H, w), so
+// the directions are (H⁻¹aᵀ, c/w). A relaxation > 0 solves the soft problem
+// as the hard QP with each row moved to aÛ ≥ lA − c·relaxation
+// (solveRelaxed). Each solve may use what is left of the step's budget (a
+// priced soft solve in coarse precision half of it).
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 QpStatus Planner<N, Scalar, MaxObstacles, MaxRows>::solve(bool soft, bool warm, Scalar relaxation) {
   const int m = rows_dropped_ ? 0 : result_.num_rows;
   const bool priced = soft && !(relaxation > Scalar(0));
   gradient_(slack) = priced ? config_.slack_penalty : Scalar(0);
-  rows_t_.row(slack).head(m).setConstant(priced ? Scalar(1) : Scalar(0));
-  hard_directions_.row(slack).head(m).setConstant(priced ? Scalar(1) / config_.slack_weight
-                                                         : Scalar(0));
+  if (priced) {
+    rows_t_.row(slack).head(m) = slack_share_.head(m).transpose();
+    hard_directions_.row(slack).head(m) = slack_share_.head(m).transpose() / config_.slack_weight;
+  } else {
+    rows_t_.row(slack).head(m).setZero();
+    hard_directions_.row(slack).head(m).setZero();
+  }
   QpStatus status = QpStatus::IterationLimit;
   if (remaining_ > 0) {
     if (warm) setWarmStart(result_.qp_solves > 0);
@@ -44,7 +56,7 @@ QpStatus Planner<N, Scalar, MaxObstacles, MaxRows>::solve(bool soft, bool warm, 
       qp_.settings.max_iterations = allowed;
     }
     status = qp_.solveWithDirections(gradient_, lower_, upper_, rows_t_.leftCols(m).transpose(),
-                                     (row_lower_.head(m).array() - relaxation).matrix(),
+                                     row_lower_.head(m) - relaxation * slack_share_.head(m),
                                      row_upper_.head(m), hard_directions_.leftCols(m));
     remaining_ -= qp_.info().iterations;
     result_.active_set_changes += qp_.info().iterations;
@@ -61,11 +73,12 @@ QpStatus Planner<N, Scalar, MaxObstacles, MaxRows>::solve(bool soft, bool warm, 
 // of the budget: ρ, far above the cost's multipliers (it must be, to be
 // exact), leaves the cost's in its rounding, which in float can exceed the
 // tolerances. That solve's last x (in inputs_), clamped to the bounds, still
-// reaches some violation s̄ of the rows. With every row relaxed by s̄ (and a
-// margin of √ε on the rows' scale, the total left in `relaxation`) the hard
-// QP is feasible at that x and priced by the cost alone: the plan that tracks
-// best while violating no row by more than that x does, solved from that
-// solve's working set. The last soft status stays if x is not finite.
+// violates each row by at most c s̄, for some s̄. With each row
+// relaxed so (s̄ plus a margin of √ε on the rows' scale, the total left in
+// `relaxation`) the hard QP is feasible at that x and priced by the cost
+// alone: the plan that tracks best while violating no row by more than that
+// x does, solved from that solve's working set. The last soft status stays
+// if x is not finite.
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 QpStatus Planner<N, Scalar, MaxObstacles, MaxRows>::solveRelaxed(Scalar& relaxation) {
   const QpStatus unverified = result_.soft_qp;
@@ -77,7 +90,7 @@ QpStatus Planner<N, Scalar, MaxObstacles, MaxRows>::solveRelaxed(Scalar& relaxat
   Scalar scale = Scalar(1);
   for (int k = 0; k < m; ++k) {
     const Scalar value = rows_t_.col(k).head(num_inputs).dot(inputs_.head(num_inputs));
-    violation = std::max(violation, row_lower_(k) - value);
+    violation = std::max(violation, (row_lower_(k) - value) / slack_share_(k));
     scale = std::max(scale, std::abs(row_lower_(k)));
   }
   if (!std::isfinite(violation) || !inputs_.head(num_inputs).allFinite()) return unverified;

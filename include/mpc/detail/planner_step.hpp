@@ -103,7 +103,8 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::stepLoaded(Scalar time,
     for (int o = 0; o < num_obstacles_; ++o) {
       const auto& ob = obstacles_[static_cast<std::size_t>(o)];
       const Scalar distance = detail::safeNorm(measured.template head<3>() - centreAt(o, 0));
-      inside = inside || distance < ob.radius - surfaceTolerance(o);
+      inside_[static_cast<std::size_t>(o)] = distance < ob.radius - surfaceTolerance(o);
+      inside = inside || inside_[static_cast<std::size_t>(o)];
       near = near || distance < ob.radius + reach;
     }
     // APS (eq. 20–21) picks the state to plan from, comparing with the
