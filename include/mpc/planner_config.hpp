@@ -13,8 +13,10 @@ namespace mpc {
 
 /// What a step does when its obstacle rows make the hard QP infeasible.
 enum class InfeasibleRows {
-  Soften,  ///< solve again with one exactly penalised slack on all rows
-  Drop,    ///< solve again without the rows (the paper: the plan may enter a sphere)
+  /// Solve again with one exactly penalised slack s on all rows; inside a
+  /// sphere its row of sample i takes s/min(i, 10), so the plan leaves it.
+  Soften,
+  Drop,  ///< solve again without the rows (the paper: the plan may enter a sphere)
 };
 
 constexpr const char* toString(InfeasibleRows rule) {
