@@ -793,8 +793,9 @@ namespace {
 
 // A vehicle at rest 3.8 m inside a sphere of 25 m and 7.1 m inside one of
 // 44 m that overlaps it (their normals there at cos −0.8), the reference
-// held where it starts: the steps until it is outside both, and the
-// commands' sign flips (an entry changing sign by more than 0.25) until then.
+// held where it starts: the steps until it is outside both, and until then
+// the commands' flips (an entry whose product with the last one is below
+// −0.25: a swing from ±0.5 to ∓0.5 or wider).
 template <int N, typename Scalar>
 std::pair<int, int> escapeFromLens() {
   using Vector = Eigen::Matrix<Scalar, 3, 1>;
@@ -833,7 +834,7 @@ TEST_CASE("planner: inside two overlapping spheres the soft rows lead out of bot
   // One slack shared equally by every row priced the worst violation, set
   // by the first samples, which barely move: the plan pushed against
   // whichever sphere was worst at the time, the commands flipped between
-  // the two ways out (62–170 flips) and the vehicle was out after 50–54
+  // the two ways out (26–170 flips) and the vehicle was out after 50–54
   // steps, in float at N = 20 not in 150. With the row of sample i relaxed
   // by s/min(i, 10) it leaves sideways, out of both, in about 20.
   const auto check = [](std::pair<int, int> run) {
