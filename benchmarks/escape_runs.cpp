@@ -6,9 +6,10 @@
 // 1 or 10 km from the origin, one in ten 600 steps long instead of 100.
 // Prints one line per horizon and precision: fallback steps (previous plan
 // or braking) and the runs with any, soft-row steps, steps that ran out of
-// budget, runs that entered a sphere from outside (checked at 8 points a
-// step) and runs that end inside, and the steps whose command was not
-// finite or not within the bounds. Exits with 1 if there was any such step.
+// budget, steps that began inside a sphere, runs that entered a sphere from
+// outside (checked at 8 points a step) and runs that end inside, and the
+// steps whose command was not finite or not within the bounds. Exits with 1 if there was any such
+// step.
 //
 //   escape_runs [FIRST_SEED] [COUNT]     (default 0 400)
 #include <mpc/model.hpp>
@@ -123,7 +124,7 @@ Scenario makeScenario(int seed) {
 
 struct Tally {
   long fallback_steps = 0, fallback_runs = 0, soft_steps = 0, budget_steps = 0;
-  long entered_runs = 0, inside_at_end = 0, bad_commands = 0;
+  long inside_steps = 0, entered_runs = 0, inside_at_end = 0, bad_commands = 0;
 };
 
 template <int N, typename Scalar>
@@ -161,6 +162,7 @@ void fly(const Scenario& sc, Tally& tally) {
     }
     mpc::State<Scalar> state;
     for (std::size_t i = 0; i < 6; ++i) state(Eigen::Index(i)) = Scalar(x[i]);
+    tally.inside_steps += sc.clearance(x.data(), k * h) < 0;
     const mpc::PlannerStatus status = planner->step(state, reference);
     const auto& result = planner->result();
     std::array<double, 3> u{};
@@ -199,10 +201,10 @@ long report(int first, int count) {
   for (int seed = first; seed < first + count; ++seed) fly<N, Scalar>(makeScenario(seed), tally);
   std::printf(
       "escape_runs: N=%d scalar=%s runs=%d fallback_steps=%ld fallback_runs=%ld soft_steps=%ld "
-      "budget_steps=%ld entered_runs=%ld inside_at_end=%ld bad_commands=%ld\n",
+      "budget_steps=%ld inside_steps=%ld entered_runs=%ld inside_at_end=%ld bad_commands=%ld\n",
       N, sizeof(Scalar) == 4 ? "float" : "double", count, tally.fallback_steps, tally.fallback_runs,
-      tally.soft_steps, tally.budget_steps, tally.entered_runs, tally.inside_at_end,
-      tally.bad_commands);
+      tally.soft_steps, tally.budget_steps, tally.inside_steps, tally.entered_runs,
+      tally.inside_at_end, tally.bad_commands);
   std::fflush(stdout);
   return tally.bad_commands;
 }
