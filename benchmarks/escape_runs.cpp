@@ -8,8 +8,8 @@
 // or braking) and the runs with any, soft-row steps, steps that ran out of
 // budget, steps that began inside a sphere, runs that entered a sphere from
 // outside (checked at 8 points a step) and runs that end inside, and the
-// steps whose command was not finite or not within the bounds. Exits with 1 if there was any such
-// step.
+// steps whose command was not finite or not within the bounds. Exits with 1
+// if there was any such step.
 //
 //   escape_runs [FIRST_SEED] [COUNT]     (default 0 400)
 #include <mpc/model.hpp>

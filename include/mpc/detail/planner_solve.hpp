@@ -33,13 +33,9 @@ QpStatus Planner<N, Scalar, MaxObstacles, MaxRows>::solve(bool soft, bool warm, 
   const int m = rows_dropped_ ? 0 : result_.num_rows;
   const bool priced = soft && !(relaxation > Scalar(0));
   gradient_(slack) = priced ? config_.slack_penalty : Scalar(0);
-  if (priced) {
-    rows_t_.row(slack).head(m) = slack_share_.head(m).transpose();
-    hard_directions_.row(slack).head(m) = slack_share_.head(m).transpose() / config_.slack_weight;
-  } else {
-    rows_t_.row(slack).head(m).setZero();
-    hard_directions_.row(slack).head(m).setZero();
-  }
+  const Scalar price = priced ? Scalar(1) : Scalar(0);
+  rows_t_.row(slack).head(m) = price * slack_share_.head(m).transpose();
+  hard_directions_.row(slack).head(m) = rows_t_.row(slack).head(m) / config_.slack_weight;
   QpStatus status = QpStatus::IterationLimit;
   if (remaining_ > 0) {
     if (warm) setWarmStart(result_.qp_solves > 0);
@@ -73,8 +69,8 @@ QpStatus Planner<N, Scalar, MaxObstacles, MaxRows>::solve(bool soft, bool warm, 
 // of the budget: ρ, far above the cost's multipliers (it must be, to be
 // exact), leaves the cost's in its rounding, which in float can exceed the
 // tolerances. That solve's last x (in inputs_), clamped to the bounds, still
-// violates each row by at most c s̄, for some s̄. With each row
-// relaxed so (s̄ plus a margin of √ε on the rows' scale, the total left in
+// violates each row by at most c s̄, for some s̄. With each row relaxed so
+// (s̄ plus a margin of √ε on the rows' scale, the total left in
 // `relaxation`) the hard QP is feasible at that x and priced by the cost
 // alone: the plan that tracks best while violating no row by more than that
 // x does, solved from that solve's working set. The last soft status stays
