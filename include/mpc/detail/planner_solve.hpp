@@ -33,9 +33,13 @@ QpStatus Planner<N, Scalar, MaxObstacles, MaxRows>::solve(bool soft, bool warm, 
   const int m = rows_dropped_ ? 0 : result_.num_rows;
   const bool priced = soft && !(relaxation > Scalar(0));
   gradient_(slack) = priced ? config_.slack_penalty : Scalar(0);
-  const Scalar price = priced ? Scalar(1) : Scalar(0);
-  rows_t_.row(slack).head(m) = price * slack_share_.head(m).transpose();
-  hard_directions_.row(slack).head(m) = rows_t_.row(slack).head(m) / config_.slack_weight;
+  if (priced) {
+    rows_t_.row(slack).head(m) = slack_share_.head(m).transpose();
+    hard_directions_.row(slack).head(m) = slack_share_.head(m).transpose() / config_.slack_weight;
+  } else {
+    rows_t_.row(slack).head(m).setZero();
+    hard_directions_.row(slack).head(m).setZero();
+  }
   QpStatus status = QpStatus::IterationLimit;
   if (remaining_ > 0) {
     if (warm) setWarmStart(result_.qp_solves > 0);
