@@ -795,9 +795,16 @@ namespace {
 // 44 m that overlaps it (their normals there at cos −0.8), the reference
 // held where it starts: the steps until it is outside both, and until then
 // the commands' flips (an entry whose product with the last one is below
-// −0.25: a swing from ±0.5 to ∓0.5 or wider).
+// −0.25: a swing from ±0.5 to ∓0.5 or wider) and the active-set changes of
+// every step after the first.
+struct LensEscape {
+  int outside_at = -1;
+  int flips = 0;
+  int later_changes = 0;
+};
+
 template <int N, typename Scalar>
-std::pair<int, int> escapeFromLens() {
+LensEscape escapeFromLens() {
   using Vector = Eigen::Matrix<Scalar, 3, 1>;
   auto planner = std::make_unique<mpc::Planner<N, Scalar>>();
   std::vector<mpc::Obstacle<Scalar>> spheres(2);
@@ -811,20 +818,24 @@ std::pair<int, int> escapeFromLens() {
   Eigen::Matrix<Scalar, 3, N> reference;
   for (int j = 0; j < N; ++j) reference.col(j) = x.template head<3>();
   Vector last = Vector::Zero();
-  int flips = 0;
+  LensEscape run;
   for (int k = 0; k < 40; ++k) {
     planner->step(x, reference);
+    if (k > 0) run.later_changes += planner->result().active_set_changes;
     const Vector command = planner->result().command;
-    for (int a = 0; a < 3; ++a) flips += command(a) * last(a) < Scalar(-0.25);
+    for (int a = 0; a < 3; ++a) run.flips += command(a) * last(a) < Scalar(-0.25);
     last = command;
     x = plantest::integrate<Scalar>(x, command, Scalar(0.2));
     bool outside = true;
     for (const auto& sphere : spheres) {
       outside = outside && (x.template head<3>() - sphere.centre).norm() >= sphere.radius;
     }
-    if (outside) return {k, flips};
+    if (outside) {
+      run.outside_at = k;
+      return run;
+    }
   }
-  return {-1, flips};
+  return run;
 }
 
 }  // namespace
@@ -837,16 +848,21 @@ TEST_CASE("planner: inside two overlapping spheres the soft rows lead out of bot
   // the two ways out (26–170 flips) and the vehicle was out after 50–54
   // steps, in float at N = 20 not in 150. With the row of sample i relaxed
   // by s/min(i, 10) it leaves sideways, out of both, in about 20.
-  const auto check = [](std::pair<int, int> run) {
-    const auto [outside_at, flips] = run;
-    CHECK(outside_at >= 0);
-    CHECK(outside_at <= 25);
-    CHECK(flips <= 20);
+  // Each step warm-starts from the last one's active set, rows included:
+  // when a soft step's row sides were not carried, the bounds they had held
+  // came back alone and left one by one, and the steps after the first took
+  // 1,400–1,800 changes in all at N = 10 and 3,500–3,700 at N = 20
+  // (260–370 and 800–1,540 with them).
+  const auto check = [](LensEscape run, int changes) {
+    CHECK(run.outside_at >= 0);
+    CHECK(run.outside_at <= 25);
+    CHECK(run.flips <= 20);
+    CHECK(run.later_changes <= changes);
   };
-  check(escapeFromLens<10, double>());
-  check(escapeFromLens<20, double>());
-  check(escapeFromLens<10, float>());
-  check(escapeFromLens<20, float>());
+  check(escapeFromLens<10, double>(), 700);
+  check(escapeFromLens<20, double>(), 2200);
+  check(escapeFromLens<10, float>(), 700);
+  check(escapeFromLens<20, float>(), 2200);
 }
 
 TEST_CASE("planner: previous-plan and braking fallbacks when the soft QP fails",

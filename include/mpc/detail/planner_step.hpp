@@ -391,12 +391,17 @@ void Planner<N, Scalar, MaxObstacles, MaxRows>::finishStep(const StateVector& x0
     result_.status = PlannerStatus::RefinementBudgetExhausted;
   }
   previous_input_ = result_.command;
+  // The rows' final sides seed the next step's warm start with the bounds'.
+  // A soft step's count as much as a hard one's: carried without them, the
+  // bounds the rows held come back alone, each leaves at a zero step, and
+  // the solve rebuilds the working set one change at a time (deep inside a
+  // sphere at N = 20, over 100 of its changes).
+  const bool solved = result_.fallback == Fallback::None || result_.fallback == Fallback::SoftRows;
   last_num_rows_ = result_.num_rows;
   for (int k = 0; k < result_.num_rows; ++k) {
     last_rows_[static_cast<std::size_t>(k)] = result_.rows[static_cast<std::size_t>(k)];
-    last_row_sides_[static_cast<std::size_t>(k)] = result_.fallback == Fallback::None
-                                                       ? qp_.activeSet()(qp_vars + k)
-                                                       : static_cast<signed char>(0);
+    last_row_sides_[static_cast<std::size_t>(k)] =
+        solved ? qp_.activeSet()(qp_vars + k) : static_cast<signed char>(0);
   }
   plan_inputs_ = inputs_.head(num_inputs);
   plan_states_ = result_.predicted_states;
