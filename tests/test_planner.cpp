@@ -865,6 +865,35 @@ TEST_CASE("planner: inside two overlapping spheres the soft rows lead out of bot
   check(escapeFromLens<20, float>(), 2200);
 }
 
+TEST_CASE("planner: the soft solve starts from the working set that proved the hard QP infeasible",
+          "[planner][obstacles]") {
+  // At 2 or 4 m/s towards a reference 50 m ahead (every input at its bound),
+  // a sphere of 2 or 10 m appears 0.3 m ahead: the hard QP is infeasible,
+  // the soft one is solved next. Started cold, it added back every bound
+  // the plan holds; the four steps took 112 changes in all at N = 10 (66
+  // from the hard solve's working set).
+  int changes = 0;
+  for (const double radius : {2.0, 10.0}) {
+    for (const double speed : {2.0, 4.0}) {
+      auto planner = std::make_unique<mpc::Planner<10>>();
+      const Vector6 x = (Vector6() << 0, 0, 1, speed, 0, 0).finished();
+      Eigen::Matrix<double, 3, 10> reference;
+      reference.colwise() = Vector3(50, 0, 1);
+      REQUIRE(planner->step(x, reference) == mpc::PlannerStatus::Success);
+      mpc::Obstacle<double> sphere;
+      sphere.centre = Vector3(radius + 0.3, 0, 1);
+      sphere.radius = radius;
+      REQUIRE(planner->setObstacles(std::vector<mpc::Obstacle<double>>{sphere}) ==
+              mpc::PlannerSetupStatus::Success);
+      CHECK(planner->step(x, reference) == mpc::PlannerStatus::ObstaclesSoftened);
+      CHECK(planner->result().hard_qp == mpc::QpStatus::Infeasible);
+      CHECK(planner->result().soft_qp == mpc::QpStatus::Optimal);
+      changes += planner->result().active_set_changes;
+    }
+  }
+  CHECK(changes <= 85);
+}
+
 TEST_CASE("planner: previous-plan and braking fallbacks when the soft QP fails",
           "[planner][fallback]") {
   // The soft QP cannot fail on a sane problem. A vehicle inside a 1 km sphere

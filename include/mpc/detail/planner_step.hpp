@@ -193,7 +193,10 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::stepLoaded(Scalar time,
       } else {
         soft = true;
       }
-      qp = solve(soft, false);
+      // The soft QP is the hard one with one more variable: the working set
+      // that proved the hard one infeasible is its warm start (from cold it
+      // would add back, one change each, every bound the plan holds).
+      qp = solve(soft, soft);
     }
     if (soft &&
         (qp == QpStatus::Inaccurate || qp == QpStatus::NumericalError ||
