@@ -6,10 +6,10 @@
 // 1 or 10 km from the origin, one in ten 600 steps long instead of 100.
 // Prints one line per horizon and precision: fallback steps (previous plan
 // or braking) and the runs with any, soft-row steps, steps that ran out of
-// budget, steps that began inside a sphere, runs that entered a sphere from
-// outside (checked at 8 points a step) and runs that end inside, and the
-// steps whose command was not finite or not within the bounds. Exits with 1
-// if there was any such step.
+// budget, the active-set changes of all steps, steps that began inside a
+// sphere, runs that entered a sphere from outside (checked at 8 points a
+// step) and runs that end inside, and the steps whose command was not
+// finite or not within the bounds. Exits with 1 if there was any such step.
 //
 //   escape_runs [FIRST_SEED] [COUNT]     (default 0 400)
 #include <mpc/model.hpp>
@@ -124,7 +124,7 @@ Scenario makeScenario(int seed) {
 
 struct Tally {
   long fallback_steps = 0, fallback_runs = 0, soft_steps = 0, budget_steps = 0;
-  long inside_steps = 0, entered_runs = 0, inside_at_end = 0, bad_commands = 0;
+  long changes = 0, inside_steps = 0, entered_runs = 0, inside_at_end = 0, bad_commands = 0;
 };
 
 template <int N, typename Scalar>
@@ -178,6 +178,7 @@ void fly(const Scenario& sc, Tally& tally) {
         result.fallback == mpc::Fallback::PreviousPlan || result.fallback == mpc::Fallback::Braking;
     tally.soft_steps += result.fallback == mpc::Fallback::SoftRows;
     tally.budget_steps += status == mpc::PlannerStatus::BudgetExhausted;
+    tally.changes += result.active_set_changes;
     for (int sub = 1; sub <= 8; ++sub) {
       const double tau = h * sub / 8;
       std::array<double, 3> p{};
@@ -201,9 +202,10 @@ long report(int first, int count) {
   for (int seed = first; seed < first + count; ++seed) fly<N, Scalar>(makeScenario(seed), tally);
   std::printf(
       "escape_runs: N=%d scalar=%s runs=%d fallback_steps=%ld fallback_runs=%ld soft_steps=%ld "
-      "budget_steps=%ld inside_steps=%ld entered_runs=%ld inside_at_end=%ld bad_commands=%ld\n",
+      "budget_steps=%ld changes=%ld inside_steps=%ld entered_runs=%ld inside_at_end=%ld "
+      "bad_commands=%ld\n",
       N, sizeof(Scalar) == 4 ? "float" : "double", count, tally.fallback_steps, tally.fallback_runs,
-      tally.soft_steps, tally.budget_steps, tally.inside_steps, tally.entered_runs,
+      tally.soft_steps, tally.budget_steps, tally.changes, tally.inside_steps, tally.entered_runs,
       tally.inside_at_end, tally.bad_commands);
   std::fflush(stdout);
   return tally.bad_commands;
