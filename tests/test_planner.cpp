@@ -851,7 +851,7 @@ TEST_CASE("planner: inside two overlapping spheres the soft rows lead out of bot
   // Each step warm-starts from the last one's active set, rows included:
   // when a soft step's row sides were not carried, the bounds they had held
   // came back alone and left one by one, and the steps after the first took
-  // 1,400–1,800 changes in all at N = 10 and 3,500–3,700 at N = 20
+  // 1,420–1,780 changes in all at N = 10 and 3,540–3,710 at N = 20
   // (260–370 and 800–1,540 with them).
   const auto check = [](LensEscape run, int changes) {
     CHECK(run.outside_at >= 0);
@@ -867,11 +867,11 @@ TEST_CASE("planner: inside two overlapping spheres the soft rows lead out of bot
 
 TEST_CASE("planner: the soft solve starts from the working set that proved the hard QP infeasible",
           "[planner][obstacles]") {
-  // At 2 or 4 m/s towards a reference 50 m ahead (every input at its bound),
-  // a sphere of 2 or 10 m appears 0.3 m ahead: the hard QP is infeasible,
-  // the soft one is solved next. Started cold, it added back every bound
-  // the plan holds; the four steps took 112 changes in all at N = 10 (66
-  // from the hard solve's working set).
+  // At 2 or 4 m/s towards a reference 50 m ahead (the forward inputs at
+  // their bound), a sphere of 2 or 10 m appears 0.3 m ahead: the hard QP is
+  // infeasible, the soft one is solved next. Started cold, it added back
+  // the bounds the plan holds, one change each; the four steps took 112
+  // changes in all at N = 10 (66 from the hard solve's working set).
   int changes = 0;
   for (const double radius : {2.0, 10.0}) {
     for (const double speed : {2.0, 4.0}) {

@@ -195,7 +195,7 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::stepLoaded(Scalar time,
       }
       // The soft QP is the hard one with one more variable: the working set
       // that proved the hard one infeasible is its warm start (from cold it
-      // would add back, one change each, every bound the plan holds).
+      // would add back, one change each, the bounds the plan holds).
       qp = solve(soft, soft);
     }
     if (soft &&
