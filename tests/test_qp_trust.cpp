@@ -514,6 +514,34 @@ TEST_CASE("QP trust: a float planner's QPs of a pass through a sphere's centre",
   }
 }
 
+TEST_CASE("QP trust: a float planner's soft QPs deep inside overlapping spheres",
+          "[qp][trust][regression][float]") {
+  // The exact penalty's row multipliers, of order ρ = 1e4, set the one scale
+  // of the iteration's sign test, and held bounds whose multipliers had the
+  // wrong sign far beyond their own entries' size passed it: each failed
+  // verification removed one and the iteration went round, ending
+  // NumericalError, RebuildLimit and Inaccurate. The file's comments give
+  // the scenario. Double is the cross-check.
+  const auto seq = mpc::sim::readQpSequence(std::string(MPC_TEST_DATA_DIR) +
+                                            "/qp/planner-float-deep-inside.qpseq");
+  REQUIRE(seq.error.empty());
+  REQUIRE(seq.problems.size() == 3);
+  for (const QpProblem& p : seq.problems) {
+    CAPTURE(p.index);
+    REQUIRE(p.x);
+    const Solved<float> in_float = solveProblem<float>(toQpData(p));
+    const Solved<double> in_double = solveProblem<double>(toQpData(p));
+    CAPTURE(mpc::toString(in_float.status), in_float.info.iterations,
+            in_float.info.tolerance_ratio);
+    REQUIRE(in_float.status == QpStatus::Optimal);
+    CHECK(in_float.info.iterations <= 400);
+    CHECK(in_float.verdict.worst() <= 2);
+    CHECK(relativeError(in_float.x, *p.x) <= 1e-3);
+    REQUIRE(in_double.status == QpStatus::Optimal);
+    CHECK(relativeError(in_double.x, *p.x) <= 1e-8);
+  }
+}
+
 TEMPLATE_TEST_CASE("QP trust: a gradient in the subnormal range is solved",
                    "[qp][trust][regression]", float, double) {
   // One block of H sees only subnormal data, as a plan's input along a
@@ -554,12 +582,12 @@ TEST_CASE("QP trust: the fuzz corpus and every fuzzing find replay cleanly", "[q
 
 TEST_CASE("QP trust: the workspace fits a flight controller", "[qp][trust][memory]") {
   static_assert(sizeof(mpc::QpSolver<float, 60, 60>) <= 40 * 1024, "float 60x60 within 40 KiB");
-  CHECK(mpc::QpSolver<float>::workspaceBytes(60, 60) == 4 * (8580 + 720) + 2400 + 480 + 12);
-  // s·(n² + n(n+1)/2 + n(n−1)/2 + 17n + 6m + kn) + 4·(9n + m) + (5n + 3m + k) bytes,
+  CHECK(mpc::QpSolver<float>::workspaceBytes(60, 60) == 4 * (8640 + 720) + 2400 + 480 + 12);
+  // s·(n² + n(n+1)/2 + n(n−1)/2 + 18n + 6m + kn) + 4·(9n + m) + (5n + 3m + k) bytes,
   // k = min(m, 12); with blocks of at most b < n, 2nb replaces n² + n(n+1)/2.
-  CHECK(mpc::QpSolver<double>::workspaceBytes(60, 60) == 8 * (8580 + 720) + 2400 + 480 + 12);
+  CHECK(mpc::QpSolver<double>::workspaceBytes(60, 60) == 8 * (8640 + 720) + 2400 + 480 + 12);
   CHECK(mpc::QpSolver<float>::workspaceBytes(61, 40, 20) ==
-        4 * (2 * 61 * 20 + 61 * 60 / 2 + 17 * 61 + 6 * 40 + 12 * 61) + 4 * (9 * 61 + 40) + 5 * 61 +
+        4 * (2 * 61 * 20 + 61 * 60 / 2 + 18 * 61 + 6 * 40 + 12 * 61) + 4 * (9 * 61 + 40) + 5 * 61 +
             120 + 12);
   // Copies are plain and independent (the test of qp random checks answers).
   mpc::QpSolver<float, 4, 2> a;

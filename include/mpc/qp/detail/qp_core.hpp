@@ -173,6 +173,7 @@ class QpCore {
   Scalar* hessian_;
   Scalar *f_, *lb_, *ub_, *x_unc_, *x_, *bound_mult_, *gathered_, *product_;
   Scalar *lambda_star_, *lambda_, *column_, *direction_, *candidate_, *scratch_a_, *scratch_b_;
+  Scalar* sign_size_;  ///< per variable: its stationarity entry's size when fine_signs_
   Scalar *la_, *ua_, *row_norm_, *row_value_, *row_unc_, *row_mult_;
   // Indices.
   int *order_, *block_end_, *position_, *block_of_, *next_twin_, *ws_constraint_, *group_;
@@ -199,8 +200,11 @@ class QpCore {
   /// How many constraints are marked (aside_ = −1) as having left W in the
   /// current run of dependent swaps (no other change between them); 0: none.
   int swapped_out_ = 0;
-  int unproven_ = -1;           ///< the last constraint whose dual ray was not proven
-  int wrong_sign_ = -1;         ///< working-set position of the worst wrong-signed multiplier
+  int unproven_ = -1;    ///< the last constraint whose dual ray was not proven
+  int wrong_sign_ = -1;  ///< working-set position of the worst wrong-signed multiplier
+  /// A verification found a wrong-signed multiplier: the iteration judges a
+  /// bound's sign against its own entry's size (sign_size_) from then on.
+  bool fine_signs_ = false;
   Scalar f_scale_ = Scalar(0);  ///< ‖f‖∞
 };
 
@@ -235,6 +239,7 @@ QpCore<Scalar>::QpCore(QpState<Scalar>& state, const QpSettings<Scalar>& setting
   candidate_ = scalars + at.vector(kCandidate);
   scratch_a_ = scalars + at.vector(kScratchA);
   scratch_b_ = scalars + at.vector(kScratchB);
+  sign_size_ = scalars + at.vector(kSignSizes);
   la_ = scalars + at.rowVector(kRowLower);
   ua_ = scalars + at.rowVector(kRowUpper);
   row_norm_ = scalars + at.rowVector(kRowNorm);

@@ -186,6 +186,7 @@ QpStatus QpCore<Scalar>::iterate() {
   updates_since_rebuild_ = 0;
   degenerate_steps_ = 0;
   smallest_index_rule_ = false;
+  fine_signs_ = false;
   swapped_out_ = 0;
   std::fill(active_, active_ + n_ + max_m_, static_cast<signed char>(0));
   std::fill(aside_, aside_ + n_ + max_m_, static_cast<signed char>(0));
@@ -224,7 +225,11 @@ QpStatus QpCore<Scalar>::iterate() {
 
       // 2. Dual feasibility, relative to the multipliers' scale. A negative
       //    inequality multiplier: step from λ* towards λ until the first one
-      //    reaches zero, and drop it.
+      //    reaches zero, and drop it. One scale for all is what large row
+      //    multipliers (an exact penalty's, of order ρ) set, and a bound's
+      //    wrong sign far beyond its own entry's terms can hide below it;
+      //    once a verification has found one, a bound is judged as the
+      //    verification judges it, against its entry's size.
       Scalar scale = f_scale_;
       for (int i = 0; i < q; ++i) {
         scale = std::max(scale, std::abs(lambda_[i]) * normalNorm(ws_constraint_[i]));
@@ -232,8 +237,13 @@ QpStatus QpCore<Scalar>::iterate() {
       int blocking = -1;
       Scalar step = Scalar(1);
       for (int i = 0; i < q; ++i) {
+        if (!(lambda_[i] < Scalar(0))) continue;  // most are not: the allowance is not needed
         const int c = ws_constraint_[i];
-        if (isEquality(c) || !(lambda_[i] * normalNorm(c) < -dual_tol * scale)) continue;
+        const Scalar allowance =
+            fine_signs_ && c < n_
+                ? std::max(dual_tol * sign_size_[c], std::numeric_limits<Scalar>::min())
+                : dual_tol * scale;
+        if (isEquality(c) || !(lambda_[i] * normalNorm(c) < -allowance)) continue;
         const Scalar r = std::max(Scalar(0), lambda_star_[i] / (lambda_star_[i] - lambda_[i]));
         if (blocking < 0 || r < step ||
             (smallest_index_rule_ && r == step && c < ws_constraint_[blocking])) {

@@ -215,6 +215,10 @@ Scalar QpCore<Scalar>::verify(bool may_refine) {
         if (measured > Scalar(1)) wrong_sign_ = i;
       }
     }
+    if (wrong_sign_ >= 0) {
+      std::copy(size, size + n_, sign_size_);
+      fine_signs_ = true;
+    }
     worst = std::max(worst, worst_sign);
     if (!row_values_current_) rowsTimes(x_, row_value_);
     row_values_current_ = true;

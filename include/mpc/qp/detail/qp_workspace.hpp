@@ -17,7 +17,7 @@ namespace mpc::detail {
 /// m general rows and diagonal blocks of H of at most b variables (b = n: any
 /// H). With s = sizeof(Scalar), the workspace takes
 ///
-///   s · (2nb + n(n−1)/2 + 17n + 6m + kn)  +  4 · (9n + m)  +  (5n + 3m + k)  bytes
+///   s · (2nb + n(n−1)/2 + 18n + 6m + kn)  +  4 · (9n + m)  +  (5n + 3m + k)  bytes
 ///
 /// for b < n, and the same with 2nb replaced by n² + n(n+1)/2 for b = n;
 /// k = min(m, 12) cached row directions:
@@ -26,7 +26,7 @@ namespace mpc::detail {
 /// block); H in the same order, the same way, or for b = n its packed lower
 /// triangle when the dense blocks do not fit; the working set's Gram factor,
 /// strictly lower part packed (at most n constraints are ever independent);
-/// 17 vectors of n and 6 of m; H⁻¹a of the first k rows, formed when they
+/// 18 vectors of n and 6 of m; H⁻¹a of the first k rows, formed when they
 /// first enter in a solve; nine index vectors of n and one of m (where each
 /// row's non-zeros end); five sign vectors (n or n + m each).
 struct QpWorkspaceSize {
@@ -45,7 +45,7 @@ constexpr long packedSymmetricSize(long n) { return n * (n + 1) / 2; }
 enum QpVector : long {
   kPivots, kFactorWork, kF, kLowerBounds, kUpperBounds, kUnconstrained, kX, kBoundMultipliers,
   kGathered, kProduct, kLambdaStar, kLambda, kColumn, kDirection, kCandidate, kScratchA,
-  kScratchB, kVectorCount
+  kScratchB, kSignSizes, kVectorCount
 };
 /// The m-vectors, in order.
 enum QpRowVector : long {
