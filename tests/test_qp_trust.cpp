@@ -61,6 +61,24 @@ Solved<Scalar> solveProblem(const QpData<double>& qp_in) {
 
 using qptest::toQpData;
 
+/// qp with one slack s ≥ 0 on every row (a x + s ≥ lA), priced ρ s + ½ s².
+QpData<double> exactPenalty(const QpData<double>& qp, double rho) {
+  const int n = qp.n();
+  QpData<double> soft = qptest::emptyQp(n + 1, qp.m());
+  soft.H.topLeftCorner(n, n) = qp.H;
+  soft.H(n, n) = 1.0;
+  soft.f.head(n) = qp.f;
+  soft.f(n) = rho;
+  soft.lb.head(n) = qp.lb;
+  soft.ub.head(n) = qp.ub;
+  soft.lb(n) = 0.0;
+  soft.A.leftCols(n) = qp.A;
+  soft.A.col(n).setOnes();
+  soft.lA = qp.lA;
+  soft.uA = qp.uA;
+  return soft;
+}
+
 double relativeError(const Eigen::VectorXd& x, const Eigen::VectorXd& reference) {
   return (x - reference).cwiseAbs().maxCoeff() / std::max(1.0, reference.cwiseAbs().maxCoeff());
 }
@@ -465,22 +483,60 @@ TEST_CASE("QP trust: multipliers grown along a dual ray prove infeasibility",
   // ρ s + ½ s², ρ = 10⁶ far above any multiplier a feasible point would need,
   // the optimum still needs s > 0.
   const int n = qp.n();
-  QpData<double> soft = qptest::emptyQp(n + 1, qp.m());
-  soft.H.topLeftCorner(n, n) = qp.H;
-  soft.H(n, n) = 1.0;
-  soft.f.head(n) = qp.f;
-  soft.f(n) = 1e6;
-  soft.lb.head(n) = qp.lb;
-  soft.ub.head(n) = qp.ub;
-  soft.lb(n) = 0.0;
-  soft.A.leftCols(n) = qp.A;
-  soft.A.col(n).setOnes();
-  soft.lA = qp.lA;
-  soft.uA = qp.uA;
-  const Solved<> relaxed = solveProblem(soft);
+  const Solved<> relaxed = solveProblem(exactPenalty(qp, 1e6));
   REQUIRE(relaxed.status == QpStatus::Optimal);
   CHECK(relaxed.verdict.worst() <= 2);
   CHECK(relaxed.x(n) > 1e-6);
+}
+
+TEST_CASE("QP trust: a planner's hard QPs at a crease vertex end at once, and honestly",
+          "[qp][trust][regression]") {
+  // Four hard QPs at nearly full vertices, feasible or infeasible by about
+  // the tolerance, on which the iteration went round for 4,000 to 14,000
+  // changes, or for ever (the file's comments say how). Each must end
+  // within a few hundred changes, with the caller's directions H⁻¹Aᵀ (as
+  // the planner solves them) or without, as Optimal (then checked by the
+  // oracle), Infeasible or Inaccurate; never at a limit.
+  const auto seq =
+      mpc::sim::readQpSequence(std::string(MPC_TEST_DATA_DIR) + "/qp/planner-crease-vertex.qpseq");
+  REQUIRE(seq.error.empty());
+  REQUIRE(seq.problems.size() == 4);
+  for (const QpProblem& p : seq.problems) {
+    const QpData<double> qp = toQpData(p);
+    const RowMajor A = qp.A;
+    const Eigen::MatrixXd directions = qp.H.ldlt().solve(Eigen::MatrixXd(qp.A.transpose()));
+    for (const bool with_directions : {false, true}) {
+      mpc::QpSolver<double> solver(qp.n(), qp.m());
+      REQUIRE(solver.setHessian(qp.H) == QpSetupStatus::Success);
+      solver.settings.max_iterations = 100000;
+      solver.settings.max_rebuilds = 100000;
+      const QpStatus status = with_directions ? solver.solveWithDirections(qp.f, qp.lb, qp.ub, A,
+                                                                           qp.lA, qp.uA, directions)
+                                              : solver.solve(qp.f, qp.lb, qp.ub, A, qp.lA, qp.uA);
+      CAPTURE(p.index, with_directions, mpc::toString(status), solver.info().iterations,
+              solver.info().tolerance_ratio);
+      CHECK((status == QpStatus::Optimal || status == QpStatus::Inaccurate ||
+             status == QpStatus::Infeasible));
+      CHECK(solver.info().iterations <= 400);
+      if (status == QpStatus::Optimal) {
+        const qporacle::Problem oracle =
+            qporacle::makeProblem(qp.H, qp.f, qp.lb, qp.ub, A, qp.lA, qp.uA);
+        CHECK(qporacle::judge(oracle, qporacle::readAnswer(solver, qp.m()),
+                              solver.settings.primal_tolerance, solver.settings.dual_tolerance,
+                              std::numeric_limits<double>::epsilon())
+                  .worst() <= 2);
+      }
+    }
+    // What the planner does with an unverified hard QP: its exact penalty
+    // (one slack s ≥ 0 on every row, priced 10⁴ s + ½ s², the planner's
+    // defaults) is solved, and met within about the tolerance.
+    const Solved<> relaxed = solveProblem(exactPenalty(qp, 1e4));
+    CAPTURE(p.index, mpc::toString(relaxed.status), relaxed.info.iterations);
+    REQUIRE(relaxed.status == QpStatus::Optimal);
+    CHECK(relaxed.verdict.worst() <= 2);
+    CHECK(relaxed.info.iterations <= 400);
+    CHECK(relaxed.x(qp.n()) <= 1e-6);
+  }
 }
 
 TEST_CASE("QP trust: a float planner's QPs of a pass through a sphere's centre",
@@ -508,7 +564,11 @@ TEST_CASE("QP trust: a float planner's QPs of a pass through a sphere's centre",
     }
     REQUIRE(in_float.status == QpStatus::Optimal);
     CHECK(in_float.verdict.worst() <= 2);
-    CHECK(relativeError(in_float.x, *p.x) <= 1e-3);
+    // The optimum is flat along some inputs against ρ: float's answer may
+    // lie 1e-2 away from double's (problem 2, some builds) at the same cost.
+    REQUIRE(p.objective);
+    CHECK(std::abs(double(in_float.info.objective) - *p.objective) <=
+          1e-5 * std::abs(*p.objective));
     REQUIRE(in_double.status == QpStatus::Optimal);
     CHECK(relativeError(in_double.x, *p.x) <= 1e-8);
   }
@@ -536,7 +596,11 @@ TEST_CASE("QP trust: a float planner's soft QPs deep inside overlapping spheres"
     REQUIRE(in_float.status == QpStatus::Optimal);
     CHECK(in_float.info.iterations <= 400);
     CHECK(in_float.verdict.worst() <= 2);
-    CHECK(relativeError(in_float.x, *p.x) <= 1e-3);
+    // The optimum is flat along some inputs against ρ: float's answer may
+    // lie 1e-2 away from double's (problem 2, some builds) at the same cost.
+    REQUIRE(p.objective);
+    CHECK(std::abs(double(in_float.info.objective) - *p.objective) <=
+          1e-5 * std::abs(*p.objective));
     REQUIRE(in_double.status == QpStatus::Optimal);
     CHECK(relativeError(in_double.x, *p.x) <= 1e-8);
   }

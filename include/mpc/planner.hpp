@@ -210,6 +210,7 @@ class Planner {
   void rollOut(const StateVector& x0, const QpVector& inputs);
   QpStatus solve(bool soft, bool warm, Scalar relaxation = Scalar(0));
   QpStatus solveRelaxed(Scalar& relaxation);
+  bool rowsHold() const;
   void setWarmStart(bool same_step);
   bool advanceClock(Scalar time);
   StateVector planAt(int stages, Scalar fraction) const;

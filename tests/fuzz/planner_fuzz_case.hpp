@@ -493,9 +493,15 @@ std::string runTyped(Bytes& in) {
       return fail("non-finite reference but status is not InvalidReference");
     }
     // The command and the plan.
+    // Success: the hard QP optimal, or, when its solve with rows ended
+    // unverified, its exact penalty's optimum meeting every row.
+    const bool unverified_hard = r.hard_qp == mpc::QpStatus::Inaccurate ||
+                                 r.hard_qp == mpc::QpStatus::NumericalError ||
+                                 r.hard_qp == mpc::QpStatus::RebuildLimit;
     if (status == mpc::PlannerStatus::Success &&
-        (r.hard_qp != mpc::QpStatus::Optimal || r.soft_qp != mpc::QpStatus::NotRun)) {
-      return fail("success without an optimal hard QP alone");
+        !(r.hard_qp == mpc::QpStatus::Optimal && r.soft_qp == mpc::QpStatus::NotRun) &&
+        !(unverified_hard && r.soft_qp == mpc::QpStatus::Optimal && r.num_rows > 0)) {
+      return fail("success without an optimal hard QP or a met exact penalty");
     }
     if (!r.command.allFinite()) return fail("command not finite");
     if (!r.planned_inputs.allFinite()) return fail("planned_inputs not finite");

@@ -233,7 +233,7 @@ bool Planner<N, Scalar, MaxObstacles, MaxRows>::addRow(int obstacle, int sample,
 // kept are the earliest samples', whichever sphere they belong to.
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 void Planner<N, Scalar, MaxObstacles, MaxRows>::collectRows(const StateVector& x0) {
-  if (!has_plan_ && !config_.rows_at_first_step) return;
+  if (num_obstacles_ == 0 || (!has_plan_ && !config_.rows_at_first_step)) return;
   // Without extrapolation, only samples the previous plan covers (the last
   // one N − 1 when steps come h apart).
   const int covered = N - elapsed_stages_ - (elapsed_fraction_ > Scalar(0) ? 1 : 0);
@@ -242,11 +242,21 @@ void Planner<N, Scalar, MaxObstacles, MaxRows>::collectRows(const StateVector& x
     return j == 0 ? Position<Scalar>(x0.template head<3>()) : Position<Scalar>(points_.col(j - 1));
   };
   // The longest step of the trajectory bounds every chord (plus an
-  // obstacle's drift): far samples are ruled out before R is computed.
+  // obstacle's drift): far samples are ruled out before R is computed. The
+  // root of the largest square is the largest root (a rounded root is
+  // monotonic), unless a square left the range where safeNorm takes it.
   Scalar longest = Scalar(0);
   if (config_.continuous_clearance) {
+    Scalar square = Scalar(0);
     for (int i = 1; i <= N; ++i) {
-      longest = std::max(longest, detail::safeNorm(position(i) - position(i - 1)));
+      square = std::max(square, (position(i) - position(i - 1)).squaredNorm());
+    }
+    longest = std::sqrt(square);
+    if (!(square < std::numeric_limits<Scalar>::max() / Scalar(4))) {
+      longest = Scalar(0);
+      for (int i = 1; i <= N; ++i) {
+        longest = std::max(longest, detail::safeNorm(position(i) - position(i - 1)));
+      }
     }
   }
   // Per obstacle, the distance beyond which no sample can get a row: R +
@@ -362,6 +372,7 @@ int Planner<N, Scalar, MaxObstacles, MaxRows>::addRowsForIntrusions(const StateV
 
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 Scalar Planner<N, Scalar, MaxObstacles, MaxRows>::clearance(const StateVector& x0) const {
+  if (num_obstacles_ == 0) return std::numeric_limits<Scalar>::infinity();
   // Per step of the plan, with continuous clearance: half its chord plus its
   // chord deviation, the most by which the path can come closer than the
   // nearer sample (the chord's nearest point is within half its length of an

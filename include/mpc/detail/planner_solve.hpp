@@ -99,6 +99,20 @@ QpStatus Planner<N, Scalar, MaxObstacles, MaxRows>::solveRelaxed(Scalar& relaxat
   return solve(true, true, relaxation);
 }
 
+// Whether the inputs meet every row as the QP's verification asks:
+// lA − aÛ ≤ τp(‖a‖ + |a|ᵀ|Û|).
+template <int N, typename Scalar, int MaxObstacles, int MaxRows>
+bool Planner<N, Scalar, MaxObstacles, MaxRows>::rowsHold() const {
+  const auto u = inputs_.head(num_inputs);
+  for (int k = 0; k < result_.num_rows; ++k) {
+    const auto a = rows_t_.col(k).head(num_inputs);
+    const Scalar allowance =
+        config_.qp.primal_tolerance * (a.norm() + a.cwiseAbs().dot(u.cwiseAbs()));
+    if (!(row_lower_(k) - a.dot(u) <= allowance)) return false;
+  }
+  return true;
+}
+
 // A refinement keeps the rows' sides so far, new rows start active. A new
 // step moves the bounds one stage forward (the receding horizon; the last
 // stage repeats) and gives a row the side its predecessor at the same

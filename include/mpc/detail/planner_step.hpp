@@ -197,6 +197,17 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::stepLoaded(Scalar time,
       // that proved the hard one infeasible is its warm start (from cold it
       // would add back, one change each, the bounds the plan holds).
       qp = solve(soft, soft);
+    } else if (!soft && result_.num_rows > 0 && config_.infeasible_rows == InfeasibleRows::Soften &&
+               (qp == QpStatus::Inaccurate || qp == QpStatus::NumericalError ||
+                qp == QpStatus::RebuildLimit)) {
+      // Rows that leave the hard QP feasible, or infeasible, by less than
+      // its tests tell apart (a crease of two rows with a bound at its
+      // limit) leave it unverified. Its exact penalty tells: the soft QP,
+      // from that working set. An answer that meets every row within
+      // tolerance (s = 0 up to it) is the hard QP's optimum; otherwise the
+      // rows are softened.
+      qp = solve(true, true);
+      soft = !(qp == QpStatus::Optimal && rowsHold());
     }
     if (soft &&
         (qp == QpStatus::Inaccurate || qp == QpStatus::NumericalError ||

@@ -144,6 +144,18 @@ class QpCore {
     }
     swapped_out_ = 0;
   }
+  /// The working set as one number, whatever its order: a sum of each
+  /// member's mixed (constraint, side); never 0 (empty: 1).
+  std::uint64_t workingSetPrint() const {
+    std::uint64_t print = 1;
+    for (int i = 0; i < ldl_.size(); ++i) {
+      std::uint64_t z = static_cast<std::uint64_t>(ws_constraint_[i]) * 2 + (ws_sign_[i] > 0);
+      z = (z + 0x9e3779b97f4a7c15ULL) * 0xbf58476d1ce4e5b9ULL;  // splitmix64's mixing
+      z = (z ^ (z >> 31)) * 0x94d049bb133111ebULL;
+      print += z ^ (z >> 29);
+    }
+    return print == 0 ? 1 : print;
+  }
   bool countIteration() {  // info_.iterations counts the changes made, never more
     if (info_.iterations >= iteration_limit_) return false;
     ++info_.iterations;

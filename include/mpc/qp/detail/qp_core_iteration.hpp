@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 
 namespace mpc::detail {
@@ -205,6 +206,9 @@ QpStatus QpCore<Scalar>::iterate() {
   bool multipliers_current = false;  // λ* and x already belong to the working set
   int joined = -1;                   // the constraint the last change added, if that was all
   int verifications = 0;
+  // The working set of the last verification that failed on a fresh factor
+  // (an order-free print of its members and sides; 0: none yet).
+  std::uint64_t failed_set = 0;
   for (;;) {
     const int q = ldl_.size();
     if (!multipliers_current) {
@@ -285,6 +289,16 @@ QpStatus QpCore<Scalar>::iterate() {
                                                       : QpStatus::NumericalError;
       };
       if (++verifications > 2 * n_ + 2) return unverified();
+      // The same working set failing again on a fresh factor, with every
+      // multiplier's sign right, gives the same x and the same failure: the
+      // iteration has gone round (a problem infeasible, or feasible, by
+      // less than the tests can tell apart, as at a crease of two rows with
+      // a bound at its limit) and would again.
+      if (updates_since_rebuild_ == 0 && wrong_sign_ < 0) {
+        const std::uint64_t set = workingSetPrint();
+        if (set == failed_set) return unverified();
+        failed_set = set;
+      }
       // A factor built by many updates carries rounding into entries that
       // are exactly zero afresh (constraints H does not couple): rebuild it
       // and take the multipliers again.
@@ -336,6 +350,23 @@ QpStatus QpCore<Scalar>::iterate() {
         Scalar diagonal;
         gramColumn(c, sign, qq, diagonal);
         ldl_.solve(column_, direction_);
+      }
+      // A share p_i‖N_i‖ of g_c within √ε of the largest is the Gram
+      // solve's rounding (the factor's pivots may be as small as τ_pivot of
+      // their diagonals), not a share: it is zero. A member left to give
+      // way by one would step by λ/p_i, of order 10¹² and more, and the
+      // multipliers so wrecked send the iteration round a nearly full
+      // vertex. With those zeroed, a ray has μ = (1, −p) ≥ 0 exactly.
+      Scalar heaviest = Scalar(0);
+      for (int i = 0; i < qq; ++i) {
+        heaviest = std::max(heaviest, std::abs(direction_[i]) * normalNorm(ws_constraint_[i]));
+      }
+      const Scalar rounding = std::sqrt(std::numeric_limits<Scalar>::epsilon()) * heaviest;
+      for (int i = 0; i < qq; ++i) {
+        if (direction_[i] > Scalar(0) &&
+            !(direction_[i] * normalNorm(ws_constraint_[i]) > rounding)) {
+          direction_[i] = Scalar(0);
+        }
       }
       int leaving = -1;
       Scalar t = Scalar(0);

@@ -91,8 +91,11 @@ void sharedBlockProduct(const Scalar* block, Eigen::Index stride, Eigen::Index s
     }
     return;
   }
+  // Panels of 32, 8 and 4 rows: the MPC's blocks (N rows) leave at most
+  // three rows to the scalar loop.
   Eigen::Index p = sharedPanels<32, Count>(block, stride, size, cols, 0, rhs, out, step);
   p = sharedPanels<8, Count>(block, stride, size, cols, p, rhs, out, step);
+  p = sharedPanels<4, Count>(block, stride, size, cols, p, rhs, out, step);
 #else
   // Three vectors: panels of five rows (15 sums) when they tile the block,
   // else of four; fewer vectors: eight.
