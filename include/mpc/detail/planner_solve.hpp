@@ -100,7 +100,7 @@ QpStatus Planner<N, Scalar, MaxObstacles, MaxRows>::solveRelaxed(Scalar& relaxat
 }
 
 // Whether the inputs meet every row as the QP's verification asks:
-// lA − aÛ ≤ τp(‖a‖ + |a|ᵀ|Û|).
+// lA − aÛ ≤ τp(‖a‖ + |a|ᵀ|Û|) (an allowance that overflows proves nothing).
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 bool Planner<N, Scalar, MaxObstacles, MaxRows>::rowsHold() const {
   const auto u = inputs_.head(num_inputs);
@@ -108,7 +108,10 @@ bool Planner<N, Scalar, MaxObstacles, MaxRows>::rowsHold() const {
     const auto a = rows_t_.col(k).head(num_inputs);
     const Scalar allowance =
         config_.qp.primal_tolerance * (a.norm() + a.cwiseAbs().dot(u.cwiseAbs()));
-    if (!(row_lower_(k) - a.dot(u) <= allowance)) return false;
+    if (!(allowance < std::numeric_limits<Scalar>::infinity()) ||
+        !(row_lower_(k) - a.dot(u) <= allowance)) {
+      return false;
+    }
   }
   return true;
 }
