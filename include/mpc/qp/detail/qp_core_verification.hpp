@@ -298,10 +298,14 @@ QpStatus QpCore<Scalar>::finish(QpStatus status) {
 // Then μ = (1, −p) is a dual ray: any feasible x has eᵀx ≤ Σμh for
 // e = Σμ_i g_i, so the problem is infeasible when even the smallest eᵀx over
 // the box lb ≤ x ≤ ub exceeds Σμh by more than the constraints' combined
-// tolerance (QpStatus::Infeasible). Entries of e at rounding level
-// (τd against Σ|μ_i||N_i|) count as zero; any other entry on a variable
-// unbounded in that direction leaves nothing proven. With c < 0 the working
-// set alone is tested, μ = −p (multipliersProveInfeasible).
+// tolerance (QpStatus::Infeasible). Each one's, τp(‖N‖ + |N||x|), is taken
+// with |h| where the current x gives less: at a point that meets it,
+// |N||x| ≥ |Nx| ≈ |h|. An entry of e at rounding level (τd against
+// Σ|μ_i||N_i|) on a variable unbounded in its direction counts as zero; any
+// other such entry leaves nothing proven. The rounding of e and of Σμh joins
+// the allowance: with bounds near 10²¹ an e_j of 10⁻¹⁸ moves eᵀx by
+// thousands. With c < 0 the working set alone is tested, μ = −p
+// (multipliersProveInfeasible).
 template <typename Scalar>
 bool QpCore<Scalar>::provesInfeasible(int c, int sign) {
   const int q = ldl_.size();
@@ -310,7 +314,11 @@ bool QpCore<Scalar>::provesInfeasible(int c, int sign) {
   Scalar* size = scratch_b_;      // Σ |μ_i||N_i|
   std::fill(residual, residual + n_, Scalar(0));
   std::fill(size, size + n_, Scalar(0));
-  auto add = [&](int constraint, Scalar weight) {
+  Scalar gap = Scalar(0);    // −Σμh
+  Scalar terms = Scalar(0);  // Σ|μh|
+  Scalar allowance = Scalar(0);
+  auto add = [&](int constraint, int side, Scalar mu) {
+    const Scalar weight = mu * Scalar(side);
     if (constraint < n_) {
       residual[constraint] += weight;
       size[constraint] += std::abs(weight);
@@ -318,27 +326,27 @@ bool QpCore<Scalar>::provesInfeasible(int c, int sign) {
       rowAxpy(constraint - n_, weight, residual);
       rowMagnitudeAxpy(constraint - n_, std::abs(weight), size);
     }
+    const Scalar value = activeValue(constraint, side);
+    gap -= weight * value;
+    terms += std::abs(weight * value);
+    allowance +=
+        std::abs(mu) * tol *
+        (normalNorm(constraint) + std::max(normalMagnitude(constraint, x_), std::abs(value)));
   };
-  Scalar gap = Scalar(0);  // −Σμh
-  Scalar allowance = Scalar(0);
-  if (c >= 0) {
-    add(c, Scalar(sign));
-    gap = -Scalar(sign) * activeValue(c, sign);
-    allowance = tol * (normalNorm(c) + normalMagnitude(c, x_));
-  }
-  for (int i = 0; i < q; ++i) {
-    const int w = ws_constraint_[i];
-    const Scalar mu = -direction_[i];
-    add(w, mu * Scalar(ws_sign_[i]));
-    gap -= mu * Scalar(ws_sign_[i]) * activeValue(w, ws_sign_[i]);
-    allowance += std::abs(mu) * tol * (normalNorm(w) + normalMagnitude(w, x_));
-  }
+  if (c >= 0) add(c, sign, Scalar(1));
+  for (int i = 0; i < q; ++i) add(ws_constraint_[i], ws_sign_[i], -direction_[i]);
   // −min over the box of eᵀx = Σ_j max(−e_j lb_j, −e_j ub_j).
+  constexpr Scalar eps = std::numeric_limits<Scalar>::epsilon();
+  const Scalar rounding = Scalar(q + 2) * eps;
+  allowance += rounding * terms;
   for (int j = 0; j < n_; ++j) {
     const Scalar e = residual[j];
-    if (!(std::abs(e) > settings_.dual_tolerance * size[j])) continue;
-    const Scalar reach = e > Scalar(0) ? -e * lb_[j] : -e * ub_[j];
-    allowance += reach;
+    const Scalar bound = e > Scalar(0) ? lb_[j] : ub_[j];
+    if (!std::isfinite(bound)) {
+      if (!(std::abs(e) > settings_.dual_tolerance * size[j])) continue;
+      return false;
+    }
+    allowance += -e * bound + rounding * size[j] * std::abs(bound);
   }
   return gap > allowance && std::isfinite(gap) && std::isfinite(allowance);
 }
