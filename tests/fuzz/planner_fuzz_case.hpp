@@ -523,6 +523,13 @@ std::string runTyped(Bytes& in) {
       return fail("active_set_changes " + std::to_string(r.active_set_changes) +
                   " above the budget " + std::to_string(budget));
     }
+    // Per solve of the rows (the first and each refinement's): a relaxed
+    // try, the solve, its cold retry, the soft or exact-penalty solve and
+    // a relaxed one; the first has no relaxed try.
+    const int refinements = std::max(config.max_refinements, 0);
+    if (r.qp_solves > 4 + 5 * refinements) {
+      return fail("qp_solves " + std::to_string(r.qp_solves) + " above 4 + 5 * refinements");
+    }
     // The clearance promise of a clean step.
     if (mpc::succeeded(status)) {
       Scalar largest = Scalar(1);

@@ -180,12 +180,20 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::stepLoaded(Scalar time,
       relaxation = Scalar(0);
     }
     QpStatus qp = solve(soft, warm);
+    // The hard QP's exact penalty (below) can answer for it when rows leave
+    // it unverified.
+    const bool penalty_answers =
+        !soft && result_.num_rows > 0 && config_.infeasible_rows == InfeasibleRows::Soften;
     // A warm start is a guess: a solve that fails numerically from it (a
     // nearly dependent working set carried over) is repeated once from the
-    // unconstrained minimiser.
+    // unconstrained minimiser; with half of what is left where the exact
+    // penalty may have to follow it.
     if (warm && (qp == QpStatus::NumericalError || qp == QpStatus::Inaccurate ||
                  qp == QpStatus::RebuildLimit)) {
+      const int kept = penalty_answers ? remaining_ / 2 : 0;
+      remaining_ -= kept;
       qp = solve(soft, false);
+      remaining_ += kept;
     }
     if (!soft && qp == QpStatus::Infeasible && result_.num_rows > 0) {
       if (config_.infeasible_rows == InfeasibleRows::Drop) {
@@ -197,15 +205,16 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::stepLoaded(Scalar time,
       // that proved the hard one infeasible is its warm start (from cold it
       // would add back, one change each, the bounds the plan holds).
       qp = solve(soft, soft);
-    } else if (!soft && result_.num_rows > 0 && config_.infeasible_rows == InfeasibleRows::Soften &&
-               (qp == QpStatus::Inaccurate || qp == QpStatus::NumericalError ||
-                qp == QpStatus::RebuildLimit)) {
+    } else if (penalty_answers && (qp == QpStatus::Inaccurate || qp == QpStatus::NumericalError ||
+                                   qp == QpStatus::RebuildLimit ||
+                                   (qp == QpStatus::IterationLimit && remaining_ > 0))) {
       // Rows that leave the hard QP feasible, or infeasible, by less than
       // its tests tell apart (a crease of two rows with a bound at its
-      // limit) leave it unverified. Its exact penalty tells: the soft QP,
-      // from that working set. An answer that meets every row within
-      // tolerance (s = 0 up to it) is the hard QP's optimum; otherwise the
-      // rows are softened.
+      // limit) leave it unverified, or going round until its share of the
+      // budget runs out. Its exact penalty tells: the soft QP, from that
+      // working set. An answer that meets every row within tolerance (s = 0
+      // up to it) is the hard QP's optimum; otherwise the rows are
+      // softened.
       qp = solve(true, true);
       soft = !(qp == QpStatus::Optimal && rowsHold());
     }
