@@ -11,9 +11,10 @@ enum class PlannerStatus {
   NotRun,                     ///< no step yet
   Success,                    ///< QP optimal; the plan outside every sphere (its samples,
                               ///< or its whole path with continuous_clearance). A hard
-                              ///< solve with rows that ended unverified (hard_qp) is
-                              ///< answered by the soft QP (soft_qp) when that meets
-                              ///< every row within tolerance
+                              ///< solve with rows that ended unverified, or at its
+                              ///< iteration cap with budget left (hard_qp), is answered
+                              ///< by the soft QP (soft_qp) when that meets every row
+                              ///< within tolerance
   RefinementBudgetExhausted,  ///< QP optimal, but a predicted sample is still inside a
                               ///< sphere after config.max_refinements extra rows
   RowCapacityExceeded,        ///< more rows were wanted than MaxRows: the earliest

@@ -494,10 +494,11 @@ std::string runTyped(Bytes& in) {
     }
     // The command and the plan.
     // Success: the hard QP optimal, or, when its solve with rows ended
-    // unverified, its exact penalty's optimum meeting every row.
-    const bool unverified_hard = r.hard_qp == mpc::QpStatus::Inaccurate ||
-                                 r.hard_qp == mpc::QpStatus::NumericalError ||
-                                 r.hard_qp == mpc::QpStatus::RebuildLimit;
+    // unverified (or at its iteration cap), its exact penalty's optimum
+    // meeting every row.
+    const bool unverified_hard =
+        r.hard_qp == mpc::QpStatus::Inaccurate || r.hard_qp == mpc::QpStatus::NumericalError ||
+        r.hard_qp == mpc::QpStatus::RebuildLimit || r.hard_qp == mpc::QpStatus::IterationLimit;
     if (status == mpc::PlannerStatus::Success &&
         !(r.hard_qp == mpc::QpStatus::Optimal && r.soft_qp == mpc::QpStatus::NotRun) &&
         !(unverified_hard && r.soft_qp == mpc::QpStatus::Optimal && r.num_rows > 0)) {
