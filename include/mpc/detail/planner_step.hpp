@@ -211,10 +211,10 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::stepLoaded(Scalar time,
       // Rows that leave the hard QP feasible, or infeasible, by less than
       // its tests tell apart (a crease of two rows with a bound at its
       // limit) leave it unverified, or going round until its share of the
-      // budget runs out. Its exact penalty tells: the soft QP, from that
-      // working set. An answer that meets every row within tolerance (s = 0
-      // up to it) is the hard QP's optimum; otherwise the rows are
-      // softened.
+      // budget (or qp.max_iterations) runs out. Its exact penalty tells:
+      // the soft QP, from that working set. An answer that meets every row
+      // within tolerance (s = 0 up to it) is the hard QP's optimum;
+      // otherwise the rows are softened.
       qp = solve(true, true);
       soft = !(qp == QpStatus::Optimal && rowsHold());
     }
