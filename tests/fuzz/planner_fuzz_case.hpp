@@ -493,14 +493,17 @@ std::string runTyped(Bytes& in) {
       return fail("non-finite reference but status is not InvalidReference");
     }
     // The command and the plan.
-    // Success: the hard QP optimal, or, when its solve with rows ended
-    // unverified (or at its iteration cap), its exact penalty's optimum
-    // meeting every row.
+    // Success: the last hard QP optimal (with no soft solve, or an exact
+    // penalty that answered an earlier pass's hard solve), or, when that
+    // solve with rows ended unverified (or at its iteration cap), its exact
+    // penalty's optimum meeting every row.
     const bool unverified_hard =
         r.hard_qp == mpc::QpStatus::Inaccurate || r.hard_qp == mpc::QpStatus::NumericalError ||
         r.hard_qp == mpc::QpStatus::RebuildLimit || r.hard_qp == mpc::QpStatus::IterationLimit;
+    const bool soft_none_or_met =
+        r.soft_qp == mpc::QpStatus::NotRun || r.soft_qp == mpc::QpStatus::Optimal;
     if (status == mpc::PlannerStatus::Success &&
-        !(r.hard_qp == mpc::QpStatus::Optimal && r.soft_qp == mpc::QpStatus::NotRun) &&
+        !(r.hard_qp == mpc::QpStatus::Optimal && soft_none_or_met) &&
         !(unverified_hard && r.soft_qp == mpc::QpStatus::Optimal && r.num_rows > 0)) {
       return fail("success without an optimal hard QP or a met exact penalty");
     }
