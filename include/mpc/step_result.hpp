@@ -26,15 +26,19 @@ template <typename Scalar, int N, int MaxRows>
 struct StepResult {
   PlannerStatus status = PlannerStatus::NotRun;
   Fallback fallback = Fallback::None;
-  QpStatus hard_qp = QpStatus::NotRun;            ///< the last hard solve (NotRun: none this step)
-  QpStatus soft_qp = QpStatus::NotRun;            ///< the last soft solve (NotRun: none this step)
+  /// The last hard solve and the last soft one, an exact penalty's included
+  /// (NotRun: none this step). With refinements the two can come from
+  /// different passes: an exact penalty that answered the first pass's hard
+  /// solve stays in soft_qp after a later pass's hard solve.
+  QpStatus hard_qp = QpStatus::NotRun;
+  QpStatus soft_qp = QpStatus::NotRun;
   Input<Scalar> command = Input<Scalar>::Zero();  ///< û₀: the acceleration to apply, m/s²
   detail::Matrix<Scalar, input_size, N> planned_inputs;    ///< 3×N, û₀ … û_{N−1}
   detail::Matrix<Scalar, state_size, N> predicted_states;  ///< 6×N, x̂₁ … x̂_N
   SmoothingDecision<Scalar> smoothing;                     ///< fed state, APS error, reset
   int num_rows = 0;  ///< obstacle rows built (in the final QP unless dropped)
   std::array<ObstacleRowInfo, MaxRows> rows{};  ///< the first num_rows are used
-  int qp_solves = 0;           ///< QP solves this step (1 + refinements + soft + cold retries)
+  int qp_solves = 0;           ///< QP solves this step, at most 4 + 5·max_refinements
   int active_set_changes = 0;  ///< summed over this step's solves (the budget's unit)
   QpInfo<Scalar> qp;           ///< info of the last QP solve
   /// min over spheres of the plan's distance minus r (negative: inside), m: with
