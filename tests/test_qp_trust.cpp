@@ -16,6 +16,7 @@
 
 #include <cmath>
 #include <limits>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -487,6 +488,44 @@ TEST_CASE("QP trust: multipliers grown along a dual ray prove infeasibility",
   REQUIRE(relaxed.status == QpStatus::Optimal);
   CHECK(relaxed.verdict.worst() <= 2);
   CHECK(relaxed.x(n) > 1e-6);
+}
+
+TEST_CASE("QP trust: a dual ray entry of uncertain sign is counted at its larger bound",
+          "[qp][trust][regression]") {
+  // x, y in [−B, 0], B ≥ 10²¹: a·x − a·y ≥ 0 and 3a·x − βa·y ≤ U with β just
+  // below 3 (entries rounded to double). Both rows hold at x = y = −B, where
+  // the second is (β − 3)·a·B ≤ U. A ray through the two rows cancels to an
+  // e whose entries are at rounding level, and rounding can give them either
+  // sign: counted at the bound their computed sign names (0), the far bound
+  // −B went missing and the proof called this feasible QP infeasible.
+  std::mt19937_64 rng(1);
+  std::uniform_int_distribution<int> below(1, 6);
+  std::uniform_real_distribution<double> unit(0.05, 0.99);
+  constexpr double inf = std::numeric_limits<double>::infinity();
+  int feasible = 0;
+  for (int t = 0; t < 20000; ++t) {
+    double beta = 3.0;
+    for (int i = below(rng); i > 0; --i) beta = std::nextafter(beta, 0.0);
+    const double a = t % 3 == 0 ? 1.0 : unit(rng) + 0.5;
+    const double bound = 1e21 * (t % 5 + 1);
+    const double upper = -(3.0 - beta) * bound * unit(rng) * a;
+    Eigen::Vector2d f = Eigen::Vector2d::Zero();
+    if (t % 2 == 1) f << 1e3 * unit(rng), -1e3 * unit(rng);
+    const Eigen::Matrix2d A = (Eigen::Matrix2d() << a, -a, 3 * a, -beta * a).finished();
+    // The witness x = y = −B: the first row is 0 there exactly, the second
+    // B·(A₁₁ − A₁₀), the difference exact (Sterbenz), the product in long double.
+    const double difference = A(1, 1) - A(1, 0);
+    if (!(static_cast<long double>(bound) * difference <= upper)) continue;
+    ++feasible;
+    mpc::QpSolver<double> solver(2, 2);
+    REQUIRE(solver.setHessian(Eigen::Matrix2d::Identity()) == QpSetupStatus::Success);
+    const QpStatus status =
+        solver.solve(f, Eigen::Vector2d::Constant(-bound), Eigen::Vector2d::Zero(), A,
+                     Eigen::Vector2d(0, -inf), Eigen::Vector2d(inf, upper));
+    CAPTURE(t, a, beta, bound, upper, mpc::toString(status));
+    REQUIRE(status != QpStatus::Infeasible);
+  }
+  CHECK(feasible > 10000);
 }
 
 TEST_CASE("QP trust: a planner's hard QPs at a crease vertex end at once, and honestly",

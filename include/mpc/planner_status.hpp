@@ -10,18 +10,19 @@ namespace mpc {
 enum class PlannerStatus {
   NotRun,                     ///< no step yet
   Success,                    ///< QP optimal; the plan outside every sphere (its samples,
-                              ///< or its whole path with continuous_clearance). A hard
-                              ///< solve with rows that ended unverified, or at its
-                              ///< iteration cap with budget left (hard_qp), is answered
-                              ///< by the soft QP (soft_qp) when that meets every row
-                              ///< within tolerance
+                              ///< or its whole path with continuous_clearance). With
+                              ///< InfeasibleRows::Soften a hard solve with rows that
+                              ///< ended unverified, or at its iteration cap with budget
+                              ///< left (hard_qp), is answered by the soft QP (soft_qp)
+                              ///< when that meets every row within tolerance
   RefinementBudgetExhausted,  ///< QP optimal, but a predicted sample is still inside a
                               ///< sphere after config.max_refinements extra rows
   RowCapacityExceeded,        ///< more rows were wanted than MaxRows: the earliest
                               ///< samples' rows were kept
   ObstaclesSoftened,          ///< the rows made the hard QP infeasible (or its solve
-                              ///< ended unverified and the soft answer needs the slack):
-                              ///< solved with an exactly penalised slack
+                              ///< ended unverified or at its iteration cap, and the soft
+                              ///< answer needs the slack): solved with an exactly
+                              ///< penalised slack
   ObstacleRowsDropped,        ///< the rows made the hard QP infeasible: solved without
                               ///< them (InfeasibleRows::Drop, the paper's rule)
   InsideObstacle,             ///< the vehicle is inside a safety sphere: QP optimal, rows

@@ -534,6 +534,13 @@ std::string runTyped(Bytes& in) {
     if (r.qp_solves > 4 + 5 * refinements) {
       return fail("qp_solves " + std::to_string(r.qp_solves) + " above 4 + 5 * refinements");
     }
+    // A status in hard_qp or soft_qp is a solve that ran.
+    const int reported =
+        (r.hard_qp != mpc::QpStatus::NotRun) + (r.soft_qp != mpc::QpStatus::NotRun);
+    if (r.qp_solves < reported) {
+      return fail("hard_qp or soft_qp reports a solve that did not run (qp_solves " +
+                  std::to_string(r.qp_solves) + ")");
+    }
     // The clearance promise of a clean step.
     if (mpc::succeeded(status)) {
       Scalar largest = Scalar(1);

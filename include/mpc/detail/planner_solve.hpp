@@ -27,7 +27,8 @@ namespace mpc {
 // the directions are (H⁻¹aᵀ, c/w). A relaxation > 0 solves the soft problem
 // as the hard QP with each row moved to aÛ ≥ lA − c·relaxation
 // (solveRelaxed). Each solve may use what is left of the step's budget (a
-// priced soft solve in coarse precision half of it).
+// priced soft solve in coarse precision half of it); with none left it is
+// IterationLimit unsolved, and hard_qp and soft_qp keep the solves that ran.
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 QpStatus Planner<N, Scalar, MaxObstacles, MaxRows>::solve(bool soft, bool warm, Scalar relaxation) {
   const int m = rows_dropped_ ? 0 : result_.num_rows;
@@ -62,8 +63,8 @@ QpStatus Planner<N, Scalar, MaxObstacles, MaxRows>::solve(bool soft, bool warm, 
     result_.active_set_changes += qp_.info().iterations;
     ++result_.qp_solves;
     result_.qp = qp_.info();
+    (soft ? result_.soft_qp : result_.hard_qp) = status;
   }
-  (soft ? result_.soft_qp : result_.hard_qp) = status;
   if (status == QpStatus::Optimal) inputs_ = qp_.solution();
   if (status == QpStatus::Optimal && relaxation > Scalar(0)) inputs_(slack) = relaxation;
   return status;

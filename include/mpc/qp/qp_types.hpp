@@ -47,10 +47,11 @@ enum class QpStatus {
   /// A dual ray proves that no point meets the constraints: multipliers
   /// μ ≥ 0 on constraint sides g_iᵀx ≤ h_i (g = ±N, h = ±side) whose
   /// combination e = Σμ_i g_i, bounded over the box lb ≤ x ≤ ub, still
-  /// contradicts its sides: −Σμ_i h_i > τp·Σμ_i(‖N_i‖₂ + |N_i|ᵀ|x|) +
-  /// max over the box of (−eᵀx), where entries of e within τd of
-  /// Σμ_i|N_i| count as zero (rounding) and any other entry on a variable
-  /// unbounded in that direction proves nothing.
+  /// contradicts its sides: −Σμ_i h_i exceeds τp·Σμ_i(‖N_i‖₂ + max(|N_i|ᵀ|x|,
+  /// |h_i|)) plus the most −ẽᵀx can be over the box for any ẽ within the
+  /// rounding of e (and of Σμ_i h_i). An entry of e on a variable unbounded
+  /// in its direction counts as zero within τd of Σμ_i|N_i| (a ray within
+  /// tolerance) and otherwise proves nothing.
   Infeasible,
   IterationLimit,  ///< settings.max_iterations active-set changes without an answer
   RebuildLimit,    ///< settings.max_rebuilds factor rebuilds did not restore accuracy

@@ -335,18 +335,34 @@ bool QpCore<Scalar>::provesInfeasible(int c, int sign) {
   };
   if (c >= 0) add(c, sign, Scalar(1));
   for (int i = 0; i < q; ++i) add(ws_constraint_[i], ws_sign_[i], -direction_[i]);
-  // −min over the box of eᵀx = Σ_j max(−e_j lb_j, −e_j ub_j).
+  // −min over the box of ẽᵀx = Σ_j max(−ẽ_j lb_j, −ẽ_j ub_j), for the
+  // exact ẽ within d_j = (q + 2)ε·size_j of the computed e. Where |e_j| > d_j
+  // ẽ_j has e_j's sign and the bound it names is the minimiser; where not,
+  // either bound can be, and (|e_j| + d_j)·max(|lb_j|, |ub_j|) covers both.
+  // An entry on an unbounded side that is below the dual tolerance counts as
+  // zero (a ray within tolerance), and an infinite or NaN one proves nothing.
   constexpr Scalar eps = std::numeric_limits<Scalar>::epsilon();
   const Scalar rounding = Scalar(q + 2) * eps;
   allowance += rounding * terms;
   for (int j = 0; j < n_; ++j) {
     const Scalar e = residual[j];
+    if (!std::isfinite(e)) return false;
+    const Scalar doubt = rounding * size[j];
+    const bool small = std::abs(e) <= settings_.dual_tolerance * size[j];
+    if (!(std::abs(e) > doubt)) {
+      Scalar big = Scalar(0);
+      if (std::isfinite(lb_[j])) big = std::abs(lb_[j]);
+      if (std::isfinite(ub_[j])) big = std::max(big, std::abs(ub_[j]));
+      if (!small && !(std::isfinite(lb_[j]) && std::isfinite(ub_[j]))) return false;
+      allowance += (std::abs(e) + doubt) * big;
+      continue;
+    }
     const Scalar bound = e > Scalar(0) ? lb_[j] : ub_[j];
     if (!std::isfinite(bound)) {
-      if (!(std::abs(e) > settings_.dual_tolerance * size[j])) continue;
+      if (small) continue;
       return false;
     }
-    allowance += -e * bound + rounding * size[j] * std::abs(bound);
+    allowance += -e * bound + doubt * std::abs(bound);
   }
   return gap > allowance && std::isfinite(gap) && std::isfinite(allowance);
 }
