@@ -94,9 +94,9 @@ struct PlannerConfig {
   /// at the default price) a soft solve may take half of what is left, the
   /// rest kept for the relaxed solve; so may the cold retry of a hard solve
   /// with rows (InfeasibleRows::Soften), the rest kept for its exact
-  /// penalty. When it runs out the
-  /// step returns BudgetExhausted with the previous plan or braking. 0 picks
-  /// 10·(3N + 1), which the paper's scenarios stay below.
+  /// penalty. When it runs out the step returns BudgetExhausted with the
+  /// previous plan or braking. 0 picks 10·(3N + 1), which the paper's
+  /// scenarios stay below.
   int active_set_budget = 0;
 
   /// The paper's algorithm as written (eq. 12–15, 20–21): rows only from the

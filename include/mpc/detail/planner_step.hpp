@@ -173,6 +173,16 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::stepLoaded(Scalar time,
   // this much (solveRelaxed), and so are the rows its refinements add; if
   // they cannot be met so, the soft solve is tried again.
   Scalar relaxation = Scalar(0);
+  // `unverified`: a solve that ended without a verified answer; `stopped`:
+  // that, or one held at an iteration cap (its share of the budget, or
+  // qp.max_iterations) while the step's budget has more.
+  const auto unverified = [](QpStatus qp) {
+    return qp == QpStatus::Inaccurate || qp == QpStatus::NumericalError ||
+           qp == QpStatus::RebuildLimit;
+  };
+  const auto stopped = [&](QpStatus qp) {
+    return unverified(qp) || (qp == QpStatus::IterationLimit && remaining_ > 0);
+  };
   const auto solveStep = [&](bool warm) {
     if (relaxation > Scalar(0)) {
       const QpStatus qp = solve(true, warm, relaxation);
@@ -188,8 +198,7 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::stepLoaded(Scalar time,
     // nearly dependent working set carried over) is repeated once from the
     // unconstrained minimiser; with half of what is left where the exact
     // penalty may have to follow it.
-    if (warm && (qp == QpStatus::NumericalError || qp == QpStatus::Inaccurate ||
-                 qp == QpStatus::RebuildLimit)) {
+    if (warm && unverified(qp)) {
       const int kept = penalty_answers ? remaining_ / 2 : 0;
       remaining_ -= kept;
       qp = solve(soft, false);
@@ -205,9 +214,7 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::stepLoaded(Scalar time,
       // that proved the hard one infeasible is its warm start (from cold it
       // would add back, one change each, the bounds the plan holds).
       qp = solve(soft, soft);
-    } else if (penalty_answers && (qp == QpStatus::Inaccurate || qp == QpStatus::NumericalError ||
-                                   qp == QpStatus::RebuildLimit ||
-                                   (qp == QpStatus::IterationLimit && remaining_ > 0))) {
+    } else if (penalty_answers && stopped(qp)) {
       // Rows that leave the hard QP feasible, or infeasible, by less than
       // its tests tell apart (a crease of two rows with a bound at its
       // limit) leave it unverified, or going round until its share of the
@@ -218,9 +225,7 @@ PlannerStatus Planner<N, Scalar, MaxObstacles, MaxRows>::stepLoaded(Scalar time,
       qp = solve(true, true);
       soft = !(qp == QpStatus::Optimal && rowsHold());
     }
-    if (soft &&
-        (qp == QpStatus::Inaccurate || qp == QpStatus::NumericalError ||
-         qp == QpStatus::RebuildLimit || (qp == QpStatus::IterationLimit && remaining_ > 0))) {
+    if (soft && stopped(qp)) {
       inputs_ = qp_.solution();
       qp = solveRelaxed(relaxation);
       if (qp != QpStatus::Optimal) relaxation = Scalar(0);
