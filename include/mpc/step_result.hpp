@@ -38,7 +38,7 @@ struct StepResult {
   SmoothingDecision<Scalar> smoothing;                     ///< fed state, APS error, reset
   int num_rows = 0;  ///< obstacle rows built (in the final QP unless dropped)
   std::array<ObstacleRowInfo, MaxRows> rows{};  ///< the first num_rows are used
-  int qp_solves = 0;           ///< QP solves this step, at most 4 + 5·max_refinements
+  int qp_solves = 0;           ///< QP solves this step, at most 4·(1 + max_refinements)
   int active_set_changes = 0;  ///< summed over this step's solves (the budget's unit)
   QpInfo<Scalar> qp;           ///< info of the last QP solve
   /// min over spheres of the plan's distance minus r (negative: inside), m: with

@@ -527,12 +527,13 @@ std::string runTyped(Bytes& in) {
       return fail("active_set_changes " + std::to_string(r.active_set_changes) +
                   " above the budget " + std::to_string(budget));
     }
-    // Per solve of the rows (the first and each refinement's): a relaxed
-    // try, the solve, its cold retry, the soft or exact-penalty solve and
-    // a relaxed one; the first has no relaxed try.
+    // Per solve of the rows (the first and each refinement's) at most four:
+    // the solve, its cold retry, the soft or exact-penalty solve and a
+    // relaxed one; or, after an earlier relaxed answer (the rows already
+    // soft, so no soft or penalty solve follows), a relaxed try first.
     const int refinements = std::max(config.max_refinements, 0);
-    if (r.qp_solves > 4 + 5 * refinements) {
-      return fail("qp_solves " + std::to_string(r.qp_solves) + " above 4 + 5 * refinements");
+    if (r.qp_solves > 4 * (1 + refinements)) {
+      return fail("qp_solves " + std::to_string(r.qp_solves) + " above 4 * (1 + refinements)");
     }
     // A status in hard_qp or soft_qp is a solve that ran.
     const int reported =

@@ -317,6 +317,11 @@ bool QpCore<Scalar>::provesInfeasible(int c, int sign) {
   Scalar gap = Scalar(0);    // −Σμh
   Scalar terms = Scalar(0);  // Σ|μh|
   Scalar allowance = Scalar(0);
+  Scalar spread = Scalar(0);  // Σ of the allowance's terms' magnitudes
+  const auto allow = [&](Scalar term) {
+    allowance += term;
+    spread += std::abs(term);
+  };
   auto add = [&](int constraint, int side, Scalar mu) {
     const Scalar weight = mu * Scalar(side);
     if (constraint < n_) {
@@ -329,9 +334,8 @@ bool QpCore<Scalar>::provesInfeasible(int c, int sign) {
     const Scalar value = activeValue(constraint, side);
     gap -= weight * value;
     terms += std::abs(weight * value);
-    allowance +=
-        std::abs(mu) * tol *
-        (normalNorm(constraint) + std::max(normalMagnitude(constraint, x_), std::abs(value)));
+    allow(std::abs(mu) * tol *
+          (normalNorm(constraint) + std::max(normalMagnitude(constraint, x_), std::abs(value))));
   };
   if (c >= 0) add(c, sign, Scalar(1));
   for (int i = 0; i < q; ++i) add(ws_constraint_[i], ws_sign_[i], -direction_[i]);
@@ -341,20 +345,23 @@ bool QpCore<Scalar>::provesInfeasible(int c, int sign) {
   // either bound can be, and (|e_j| + d_j)·max(|lb_j|, |ub_j|) covers both.
   // An entry on an unbounded side that is below the dual tolerance counts as
   // zero (a ray within tolerance), and an infinite or NaN one proves nothing.
+  // The allowance's own sum, of up to 2n + q + 2 terms of either sign, each
+  // itself a rounded product, is off by less than (2(n + q) + 6)ε times the
+  // sum of their magnitudes: that joins it too.
   constexpr Scalar eps = std::numeric_limits<Scalar>::epsilon();
   const Scalar rounding = Scalar(q + 2) * eps;
-  allowance += rounding * terms;
+  allow(rounding * terms);
   for (int j = 0; j < n_; ++j) {
     const Scalar e = residual[j];
     if (!std::isfinite(e)) return false;
     const Scalar doubt = rounding * size[j];
     const bool small = std::abs(e) <= settings_.dual_tolerance * size[j];
     if (!(std::abs(e) > doubt)) {
+      if (!small && !(std::isfinite(lb_[j]) && std::isfinite(ub_[j]))) return false;
       Scalar big = Scalar(0);
       if (std::isfinite(lb_[j])) big = std::abs(lb_[j]);
       if (std::isfinite(ub_[j])) big = std::max(big, std::abs(ub_[j]));
-      if (!small && !(std::isfinite(lb_[j]) && std::isfinite(ub_[j]))) return false;
-      allowance += (std::abs(e) + doubt) * big;
+      allow((std::abs(e) + doubt) * big);
       continue;
     }
     const Scalar bound = e > Scalar(0) ? lb_[j] : ub_[j];
@@ -362,8 +369,10 @@ bool QpCore<Scalar>::provesInfeasible(int c, int sign) {
       if (small) continue;
       return false;
     }
-    allowance += -e * bound + doubt * std::abs(bound);
+    allow(-e * bound);
+    allow(doubt * std::abs(bound));
   }
+  allowance += Scalar(2 * (n_ + q) + 6) * eps * spread;
   return gap > allowance && std::isfinite(gap) && std::isfinite(allowance);
 }
 
