@@ -557,6 +557,56 @@ TEST_CASE("affine map: small-angle limit of the exact map", "[attitude_map][affi
   }
 }
 
+TEMPLATE_TEST_CASE("maps: a horizontal request whose length overflows keeps its direction",
+                   "[attitude_map][affine]", float, double) {
+  // Each component finite, |(a_x, a_y)| beyond the largest finite number: the shrink to the
+  // tilt cap must still point along (1, 1), as for any smaller request (it went level).
+  using S = TestType;
+  const mpc::AttitudeThrustMap<S> map(testSettings<S>());
+  // m·a stays finite (m = 1.3 kg), |m·(a_x, a_y)| = 1.06 times the largest number.
+  const S huge = S(0.75) * std::numeric_limits<S>::max() / S(1.3);
+  mpc::AttitudeCommand<S> at_huge, at_moderate;
+  REQUIRE(map.exact(Eigen::Matrix<S, 3, 1>(huge, huge, 0), at_huge) == AttitudeMapStatus::Limited);
+  REQUIRE(map.exact(Eigen::Matrix<S, 3, 1>(1e3, 1e3, 0), at_moderate) ==
+          AttitudeMapStatus::Limited);
+  CHECK(at_huge.roll == Approx(at_moderate.roll).epsilon(1e-4));
+  CHECK(at_huge.pitch == Approx(at_moderate.pitch).epsilon(1e-4));
+  CHECK(at_huge.roll < S(-0.1));
+  // affine(): angles a / m of 0.75 times the largest number each, their hypot beyond it.
+  auto c = map.smallAngleCoefficients();
+  c.m_x = S(0.5);
+  c.m_y = S(-0.5);
+  const S large = S(0.375) * std::numeric_limits<S>::max();
+  REQUIRE(map.affine(Eigen::Matrix<S, 3, 1>(large, large, 0), c, at_huge) ==
+          AttitudeMapStatus::Limited);
+  REQUIRE(map.affine(Eigen::Matrix<S, 3, 1>(1e3, 1e3, 0), c, at_moderate) ==
+          AttitudeMapStatus::Limited);
+  CHECK(at_huge.roll == Approx(at_moderate.roll).epsilon(1e-5));
+  CHECK(at_huge.pitch == Approx(at_moderate.pitch).epsilon(1e-5));
+  CHECK(std::hypot(at_huge.roll, at_huge.pitch) <= testSettings<S>().max_tilt * S(1.00001));
+}
+
+TEMPLATE_TEST_CASE("affine map: a thrust curve with a segment longer than the range is refused",
+                   "[attitude_map][affine]", float, double) {
+  // Both columns finite and increasing, but thrust(1) − thrust(0) overflows: no input can be
+  // interpolated on it, so validate() refuses it instead of affine() failing every input.
+  using S = TestType;
+  const mpc::AttitudeThrustMap<S> map(testSettings<S>());
+  auto c = map.smallAngleCoefficients();
+  const S huge = S(0.9) * std::numeric_limits<S>::max();
+  c.thrust_curve.count = 2;
+  c.thrust_curve.thrust.template head<2>() << -huge, huge;
+  c.thrust_curve.acceleration.template head<2>() << S(-1), S(1);
+  CHECK(mpc::validate(c) == AttitudeMapStatus::InvalidCoefficients);
+  c.thrust_curve.thrust.template head<2>() << S(-1), S(30);
+  c.thrust_curve.acceleration.template head<2>() << -huge, huge;
+  CHECK(mpc::validate(c) == AttitudeMapStatus::InvalidCoefficients);
+  c.thrust_curve.acceleration.template head<2>() << S(-20), S(20);
+  CHECK(mpc::validate(c) == AttitudeMapStatus::Success);
+  mpc::AttitudeCommand<S> out;
+  CHECK(map.affine(Eigen::Matrix<S, 3, 1>(0, 0, 1), c, out) == AttitudeMapStatus::Success);
+}
+
 TEST_CASE("tilt bound used by the affine map", "[attitude_map][affine]") {
   // expected: acos(cos a cos b) <= hypot(a, b) for legs below pi/2, because a right spherical
   // triangle's hypotenuse is no longer than the planar one; the affine limit relies on it.

@@ -10,6 +10,7 @@
 #include "planner_test_utils.hpp"
 
 #include <cmath>
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -92,6 +93,41 @@ TEST_CASE("path smoothing: PathSmoother follows eq. 20–21", "[aps]") {
     const auto d = zero.select(predicted);  // e = 0 ≥ 0
     CHECK(d.fed_measured);
   }
+}
+
+TEST_CASE("path smoothing: the error of a huge position jump is finite", "[aps]") {
+  // ‖(1e200, 0, 0)‖ by its square overflowed to inf: a Success step then reported
+  // smoothing.error = inf. The distance is 1e200; a difference beyond the range reports the
+  // largest finite number.
+  mpc::PathSmoother<double> aps(0.3, mpc::SmoothingMode::Asynchronous);
+  aps.remember(state(0, 0, 0));
+  auto d = aps.select(state(1e200, 0, 0));
+  CHECK(d.error == Approx(1e200));
+  CHECK(d.reset);
+  const double max = std::numeric_limits<double>::max();
+  aps.remember(state(-max, 0, 0));
+  d = aps.select(state(max, 0, 0));
+  CHECK(d.error == max);
+  CHECK(d.reset);
+
+  // Through the planner, in both precisions (a helper's find: the step was a Success).
+  mpc::Planner<5, double> planner;
+  State x = State::Zero();
+  Eigen::Matrix<double, 3, 5> reference = Eigen::Matrix<double, 3, 5>::Zero();
+  planner.step(0.0, x, reference);
+  x(0) = 1e200;
+  reference.row(0).setConstant(1e200);
+  planner.step(0.2, x, reference);
+  CHECK(std::isfinite(planner.result().smoothing.error));
+  CHECK(planner.result().smoothing.error == Approx(1e200).epsilon(1e-6));
+  mpc::Planner<5, float> planner_f;
+  mpc::State<float> xf = mpc::State<float>::Zero();
+  Eigen::Matrix<float, 3, 5> reference_f = Eigen::Matrix<float, 3, 5>::Zero();
+  planner_f.step(0.0f, xf, reference_f);
+  xf(0) = 3e19f;
+  reference_f.row(0).setConstant(3e19f);
+  planner_f.step(0.2f, xf, reference_f);
+  CHECK(std::isfinite(planner_f.result().smoothing.error));
 }
 
 TEST_CASE("path smoothing: CPS always feeds the measured state", "[aps]") {

@@ -197,7 +197,8 @@ struct AffineCoefficients {
 
 /// Success when the coefficients can be inverted, InvalidCoefficients otherwise: all finite,
 /// m_x != 0, m_y != 0, m_z > 0, and a thrust curve (if count > 0) with 2 <= count <=
-/// max_breakpoints and both columns finite and strictly increasing.
+/// max_breakpoints and both columns finite and strictly increasing, with finite steps between
+/// breakpoints (a segment whose length overflows cannot be interpolated).
 template <typename Scalar>
 AttitudeMapStatus validate(const AffineCoefficients<Scalar>& c) {
   const auto bad = AttitudeMapStatus::InvalidCoefficients;
@@ -218,8 +219,11 @@ AttitudeMapStatus validate(const AffineCoefficients<Scalar>& c) {
     if (!detail::allFiniteScalars(curve.thrust(j), curve.acceleration(j))) {
       return bad;
     }
-    if (j > 0 && (!(curve.thrust(j) > curve.thrust(j - 1)) ||
-                  !(curve.acceleration(j) > curve.acceleration(j - 1)))) {
+    if (j == 0) continue;
+    const Scalar thrust_step = curve.thrust(j) - curve.thrust(j - 1);
+    const Scalar acceleration_step = curve.acceleration(j) - curve.acceleration(j - 1);
+    if (!(thrust_step > Scalar(0)) || !(acceleration_step > Scalar(0)) ||
+        !detail::allFiniteScalars(thrust_step, acceleration_step)) {
       return bad;
     }
   }

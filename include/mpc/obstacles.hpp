@@ -2,6 +2,7 @@
 // (paper eq. 12–15): ‖y − O‖ ≥ r becomes the tangent half-space nᵀ(y − O) ≥ r.
 #pragma once
 
+#include <mpc/detail/safe_norm.hpp>
 #include <mpc/model.hpp>
 #include <mpc/qp/detail/precision.hpp>
 
@@ -38,30 +39,6 @@ enum class ObstacleRowPolicy {
 constexpr const char* toString(ObstacleRowPolicy policy) {
   return policy == ObstacleRowPolicy::FirstCollision ? "first-collision" : "every-collision";
 }
-
-namespace detail {
-/// ‖v‖∞·‖v/‖v‖∞‖: no square overflows or underflows.
-template <typename Scalar, int Rows>
-Scalar scaledNorm(const Eigen::Matrix<Scalar, Rows, 1>& v) {
-  const Scalar scale = v.cwiseAbs().maxCoeff();
-  if (!(scale > Scalar(0)) || !std::isfinite(scale)) return scale;
-  return scale * (v / scale).norm();
-}
-
-/// ‖v‖ without overflow or underflow in the squares (a sphere 2⁶⁰⁰ m away
-/// is 2⁶⁰⁰ m away, not infinitely far): the plain norm when its square is
-/// comfortably normal and finite, else scaledNorm.
-template <typename Derived>
-inline typename Derived::Scalar safeNorm(const Eigen::MatrixBase<Derived>& v) {
-  using Scalar = typename Derived::Scalar;
-  const Scalar squared = v.squaredNorm();
-  if (squared < std::numeric_limits<Scalar>::max() / Scalar(4) &&
-      squared > std::numeric_limits<Scalar>::min() * Scalar(4)) {
-    return std::sqrt(squared);
-  }
-  return scaledNorm(typename Derived::PlainObject(v));
-}
-}  // namespace detail
 
 /// True when the obstacle is usable: finite, radius > 0.
 template <typename Scalar>

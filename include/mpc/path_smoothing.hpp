@@ -2,9 +2,11 @@
 // one-step prediction until the measured position drifts ē away from it.
 #pragma once
 
+#include <mpc/detail/safe_norm.hpp>
 #include <mpc/model.hpp>
 
 #include <cmath>
+#include <limits>
 
 namespace mpc {
 
@@ -19,7 +21,7 @@ constexpr const char* toString(SmoothingMode mode) {
 template <typename Scalar>
 struct SmoothingDecision {
   State<Scalar> fed_state = State<Scalar>::Zero();  ///< x̄[0|k], the state the MPC plans from
-  Scalar error = Scalar(0);  ///< e[k] = ‖ȳ[k] − ŷ[1|k−1]‖ (eq. 20), 0 on the first step
+  Scalar error = Scalar(0);  ///< e[k] = ‖ȳ[k] − ŷ[1|k−1]‖ (eq. 20), 0 on the first step, finite
   bool fed_measured = true;  ///< x̄[0|k] is the measurement (else the prediction)
   bool reset = false;        ///< APS switched to the measurement because e[k] ≥ ē
   /// APS fed the measurement although e[k] < ē, because the vehicle is near a
@@ -50,7 +52,13 @@ class PathSmoother {
     SmoothingDecision<Scalar> decision;
     decision.fed_state = measured;
     if (!has_prediction_) return decision;  // first step: nothing to compare with
-    decision.error = (measured.template head<3>() - prediction_.template head<3>()).norm();
+    // Overflow-safe; a difference beyond the range (positions near ±max)
+    // reports the largest finite error.
+    const Scalar error =
+        detail::safeNorm(measured.template head<3>() - prediction_.template head<3>());
+    decision.error = error < std::numeric_limits<Scalar>::infinity()
+                         ? error
+                         : std::numeric_limits<Scalar>::max();
     if (mode_ == SmoothingMode::Continuous) return decision;
     if (decision.error >= threshold_) {
       decision.reset = true;

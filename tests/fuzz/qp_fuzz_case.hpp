@@ -154,16 +154,21 @@ std::string solveAndJudge(Solver& solver, const Case& c) {
   const auto td = static_cast<qporacle::Real>(solver.settings.dual_tolerance);
   const auto eps = static_cast<qporacle::Real>(std::numeric_limits<Scalar>::epsilon());
 
-  // The enumeration, once per case and only where it is cheap (≤ 5 000 sets).
+  // The enumerations, each once per case, when a verdict needs it, and only
+  // where they are cheap (≤ 5 000 sets: under the sanitizers one takes up to
+  // about 5 s, half the fuzzer's time limit per input).
   const bool can_enumerate = qporacle::enumerationSize(p) <= 5000.0;
-  bool enumerated = false;
-  qporacle::Enumeration optimum;  // at the solver's tolerances
-  qporacle::Enumeration strict;   // at a hundredth of them
+  bool have_optimum = false;
+  bool have_strict = false;
+  qporacle::Enumeration optimum;  // at the solver's tolerances: for an Optimal
+  qporacle::Enumeration strict;   // at a hundredth of them: for an Infeasible
   auto enumeration = [&](bool at_margin) -> const qporacle::Enumeration& {
-    if (!enumerated) {
-      optimum = qporacle::enumerate(p, tp, td, eps);
+    if (at_margin && !have_strict) {
       strict = qporacle::enumerate(p, tp / 100, td / 100, eps / 100);
-      enumerated = true;
+      have_strict = true;
+    } else if (!at_margin && !have_optimum) {
+      optimum = qporacle::enumerate(p, tp, td, eps);
+      have_optimum = true;
     }
     return at_margin ? strict : optimum;
   };
@@ -195,8 +200,8 @@ std::string solveAndJudge(Solver& solver, const Case& c) {
                       which, v.primal, v.worst_constraint, v.stationarity, v.sign);
         return message;
       }
-      const qporacle::Enumeration& e = enumeration(false);
-      if (can_enumerate && e.feasible) {
+      if (can_enumerate && enumeration(false).feasible) {
+        const qporacle::Enumeration& e = enumeration(false);
         const qporacle::Real j = qporacle::objective(p, a.x);
         const qporacle::Real size = std::abs(qporacle::Real(0.5) * a.x.dot(p.H * a.x)) +
                                     std::abs(p.f.dot(a.x)) + std::abs(e.objective);

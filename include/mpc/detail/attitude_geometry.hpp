@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace mpc::detail {
 
@@ -27,6 +28,25 @@ Scalar clampScalar(Scalar x, Scalar lo, Scalar hi) {
 template <typename... Scalars>
 bool allFiniteScalars(Scalars... values) {
   return (std::isfinite(values) && ...);
+}
+
+/// The plane vector (a, b), finite, scaled along its own direction to length `cap` when it
+/// is longer (true then). Direction first, then length: cap / |(a, b)| could underflow for a
+/// huge vector and lose the cap's digits, and |(a, b)| itself overflows when both components
+/// are near the largest finite number, where the components are divided by the larger first.
+template <typename Scalar>
+bool shrinkToLength(Scalar& a, Scalar& b, Scalar cap) {
+  Scalar length = std::hypot(a, b);
+  if (!(length > cap)) return false;
+  if (!(length < std::numeric_limits<Scalar>::infinity())) {
+    const Scalar larger = std::max(std::abs(a), std::abs(b));
+    a /= larger;
+    b /= larger;
+    length = std::hypot(a, b);
+  }
+  a = cap * (a / length);  // length > cap >= 0, so no division by zero
+  b = cap * (b / length);
+  return true;
 }
 
 /// Angle wrapped to (-pi, pi]; finite input gives finite output.

@@ -94,16 +94,9 @@ AttitudeMapStatus AttitudeThrustMap<Scalar>::exact(const Vector3& acceleration, 
   // Step 3: shrink only the horizontal part. tan(tilt) = |t_h| / t_z and |t|^2 = |t_h|^2 + t_z^2;
   // (max - v)(max + v) avoids overflow and cancellation of max^2 - v^2.
   const Scalar max_t = settings_.max_thrust;
-  const Scalar h_norm = std::hypot(h_x, h_y);
   const Scalar h_max =
       std::min(v * tan_max_tilt_, std::sqrt(std::max(Scalar(0), (max_t - v) * (max_t + v))));
-  if (h_norm > h_max) {
-    // Direction first, then length: h_max / h_norm could underflow to a
-    // subnormal for a huge request and lose the cap's digits.
-    h_x = h_max * (h_x / h_norm);  // h_norm > h_max >= 0, so no division by zero
-    h_y = h_max * (h_y / h_norm);
-    limited = true;
-  }
+  if (detail::shrinkToLength(h_x, h_y, h_max)) limited = true;
 
   // Attitude with body z along (h_x, h_y, v) in the heading frame, where R = Ry(theta) Rx(phi)
   // gives body z = (cos phi sin theta, -sin phi, cos phi cos theta). v > 0 keeps both angles in
@@ -158,13 +151,7 @@ AttitudeMapStatus AttitudeThrustMap<Scalar>::affine(const Vector3& acceleration,
   // The true tilt acos(cos phi cos theta) is the hypotenuse of a right spherical triangle with
   // legs phi and theta, never longer than the planar hypot(phi, theta): bounding the latter by
   // max_tilt bounds the tilt, and common scaling keeps the commanded horizontal direction.
-  const Scalar angle = std::hypot(roll, pitch);
-  if (angle > settings_.max_tilt) {
-    const Scalar k = settings_.max_tilt / angle;
-    roll *= k;
-    pitch *= k;
-    limited = true;
-  }
+  if (detail::shrinkToLength(roll, pitch, settings_.max_tilt)) limited = true;
   fill(out, roll, pitch, yaw, thrust, limited);
   return limited ? AttitudeMapStatus::Limited : AttitudeMapStatus::Success;
 }

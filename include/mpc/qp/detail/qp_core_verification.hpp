@@ -340,9 +340,10 @@ bool QpCore<Scalar>::provesInfeasible(int c, int sign) {
   if (c >= 0) add(c, sign, Scalar(1));
   for (int i = 0; i < q; ++i) add(ws_constraint_[i], ws_sign_[i], -direction_[i]);
   // −min over the box of ẽᵀx = Σ_j max(−ẽ_j lb_j, −ẽ_j ub_j), for the
-  // exact ẽ within d_j = (q + 2)ε·size_j of the computed e. Where |e_j| > d_j
-  // ẽ_j has e_j's sign and the bound it names is the minimiser; where not,
-  // either bound can be, and (|e_j| + d_j)·max(|lb_j|, |ub_j|) covers both.
+  // exact ẽ within d_j = (q + 2)(ε·size_j + the smallest normal number) of
+  // the computed e. Where |e_j| > d_j ẽ_j has e_j's sign and the bound it
+  // names is the minimiser; where not, either bound can be, and
+  // (|e_j| + d_j)·max(|lb_j|, |ub_j|) covers both.
   // An entry on an unbounded side that is below the dual tolerance counts as
   // zero (a ray within tolerance), and an infinite or NaN one proves nothing.
   // The allowance's own sum, of up to 2n + q + 2 terms of either sign, each
@@ -350,11 +351,14 @@ bool QpCore<Scalar>::provesInfeasible(int c, int sign) {
   // sum of their magnitudes: that joins it too.
   constexpr Scalar eps = std::numeric_limits<Scalar>::epsilon();
   const Scalar rounding = Scalar(q + 2) * eps;
+  // Below the smallest normal number rounding is absolute (or, flushed to
+  // zero, the whole product): each of e_j's q + 1 products may lose that much.
+  const Scalar lost = Scalar(q + 2) * std::numeric_limits<Scalar>::min();
   allow(rounding * terms);
   for (int j = 0; j < n_; ++j) {
     const Scalar e = residual[j];
     if (!std::isfinite(e)) return false;
-    const Scalar doubt = rounding * size[j];
+    const Scalar doubt = rounding * size[j] + lost;
     const bool small = std::abs(e) <= settings_.dual_tolerance * size[j];
     if (!(std::abs(e) > doubt)) {
       if (!small && !(std::isfinite(lb_[j]) && std::isfinite(ub_[j]))) return false;
