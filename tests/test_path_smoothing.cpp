@@ -95,6 +95,22 @@ TEST_CASE("path smoothing: PathSmoother follows eq. 20–21", "[aps]") {
   }
 }
 
+namespace {
+/// The planner's APS error after one step at the origin and a jump of `jump` metres along x
+/// with the reference.
+template <typename Scalar>
+Scalar errorAfterJump(Scalar jump) {
+  mpc::Planner<5, Scalar> planner;
+  mpc::State<Scalar> x = mpc::State<Scalar>::Zero();
+  Eigen::Matrix<Scalar, 3, 5> reference = Eigen::Matrix<Scalar, 3, 5>::Zero();
+  planner.step(Scalar(0), x, reference);
+  x(0) = jump;
+  reference.row(0).setConstant(jump);
+  planner.step(Scalar(0.2), x, reference);
+  return planner.result().smoothing.error;
+}
+}  // namespace
+
 TEST_CASE("path smoothing: the error of a huge position jump is finite", "[aps]") {
   // ‖(1e200, 0, 0)‖ by its square overflowed to inf: a Success step then reported
   // smoothing.error = inf. The distance is 1e200; a difference beyond the range reports the
@@ -110,24 +126,10 @@ TEST_CASE("path smoothing: the error of a huge position jump is finite", "[aps]"
   CHECK(d.error == max);
   CHECK(d.reset);
 
-  // Through the planner, in both precisions (a helper's find: the step was a Success).
-  mpc::Planner<5, double> planner;
-  State x = State::Zero();
-  Eigen::Matrix<double, 3, 5> reference = Eigen::Matrix<double, 3, 5>::Zero();
-  planner.step(0.0, x, reference);
-  x(0) = 1e200;
-  reference.row(0).setConstant(1e200);
-  planner.step(0.2, x, reference);
-  CHECK(std::isfinite(planner.result().smoothing.error));
-  CHECK(planner.result().smoothing.error == Approx(1e200).epsilon(1e-6));
-  mpc::Planner<5, float> planner_f;
-  mpc::State<float> xf = mpc::State<float>::Zero();
-  Eigen::Matrix<float, 3, 5> reference_f = Eigen::Matrix<float, 3, 5>::Zero();
-  planner_f.step(0.0f, xf, reference_f);
-  xf(0) = 3e19f;
-  reference_f.row(0).setConstant(3e19f);
-  planner_f.step(0.2f, xf, reference_f);
-  CHECK(std::isfinite(planner_f.result().smoothing.error));
+  // Through the planner, in both precisions (an adversarial test's find: the step was a
+  // Success).
+  CHECK(errorAfterJump<double>(1e200) == Approx(1e200).epsilon(1e-6));
+  CHECK(errorAfterJump<float>(3e19f) == Approx(3e19f).epsilon(1e-3));
 }
 
 TEST_CASE("path smoothing: CPS always feeds the measured state", "[aps]") {

@@ -52,13 +52,13 @@ class PathSmoother {
     SmoothingDecision<Scalar> decision;
     decision.fed_state = measured;
     if (!has_prediction_) return decision;  // first step: nothing to compare with
-    // Overflow-safe; a difference beyond the range (positions near ±max)
-    // reports the largest finite error.
-    const Scalar error =
-        detail::safeNorm(measured.template head<3>() - prediction_.template head<3>());
-    decision.error = error < std::numeric_limits<Scalar>::infinity()
-                         ? error
-                         : std::numeric_limits<Scalar>::max();
+    // The plain norm, unless its square overflowed; a difference beyond the
+    // range (positions near ±max) reports the largest finite error.
+    constexpr Scalar inf = std::numeric_limits<Scalar>::infinity();
+    const auto difference = measured.template head<3>() - prediction_.template head<3>();
+    Scalar error = difference.norm();
+    if (!(error < inf)) error = detail::safeNorm(difference);
+    decision.error = error < inf ? error : std::numeric_limits<Scalar>::max();
     if (mode_ == SmoothingMode::Continuous) return decision;
     if (decision.error >= threshold_) {
       decision.reset = true;
