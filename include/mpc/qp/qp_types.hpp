@@ -51,7 +51,9 @@ enum class QpStatus {
   /// |h_i|)) plus the most −ẽᵀx can be over the box for any ẽ within the
   /// rounding of e (and of Σμ_i h_i). An entry of e on a variable unbounded
   /// in its direction counts as zero within τd of Σμ_i|N_i| (a ray within
-  /// tolerance) and otherwise proves nothing.
+  /// tolerance) and otherwise proves nothing: a problem whose only feasible
+  /// points lie far out along such a variable, where rows parallel to within
+  /// τd part, is Infeasible.
   Infeasible,
   IterationLimit,  ///< settings.max_iterations active-set changes without an answer
   RebuildLimit,    ///< settings.max_rebuilds factor rebuilds did not restore accuracy
