@@ -99,8 +99,10 @@ class Planner {
   /// read at the elapsed time by the model's own solution between samples
   /// (APS compares with it, rows are linearised on it, the warm start and the
   /// fallback shift by the elapsed whole stages); obstacles are placed at
-  /// absolute times. A plan older than its horizon is forgotten. Returns
-  /// result().status.
+  /// absolute times. A plan older than its horizon is forgotten. Elapsed
+  /// times are resolved to the scalar's precision at `time`: keep the clock
+  /// near zero (in float at 10⁶ s, time resolves to 0.06 s and a step
+  /// shorter than h counts as whole stages). Returns result().status.
   template <typename DerivedRef>
   PlannerStatus step(Scalar time, const StateVector& measured,
                      const Eigen::MatrixBase<DerivedRef>& reference) {
