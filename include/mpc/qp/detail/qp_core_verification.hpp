@@ -341,7 +341,7 @@ bool QpCore<Scalar>::provesInfeasible(int c, int sign) {
   for (int i = 0; i < q; ++i) add(ws_constraint_[i], ws_sign_[i], -direction_[i]);
   // −min over the box of ẽᵀx = Σ_j max(−ẽ_j lb_j, −ẽ_j ub_j), for the
   // exact ẽ within d_j = (q + 2)(ε·size_j + the smallest normal number) of
-  // the computed e. Where |e_j| > d_j ẽ_j has e_j's sign and the bound it
+  // the computed e. Where |e_j| > d_j, ẽ_j has e_j's sign and the bound it
   // names is the minimiser; where not, either bound can be, and
   // (|e_j| + d_j)·max(|lb_j|, |ub_j|) covers both.
   // An entry on an unbounded side that is below the dual tolerance counts as
