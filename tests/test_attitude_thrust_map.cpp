@@ -402,6 +402,99 @@ TEMPLATE_TEST_CASE("exact map: a saturated thrust never exceeds max_thrust, not 
   CHECK(saturated > 1000);
 }
 
+TEMPLATE_TEST_CASE("maps: the returned angles' tilt never exceeds max_tilt, not by an ulp",
+                   "[attitude_map][affine]", float, double) {
+  // The tilt of (roll, pitch) as returned, in long double: at the cap an arctangent of the
+  // capped ratio rounded above max_tilt for about one request in nine (found by a review).
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  int capped = 0;
+  for (int i = 1; i <= 157; ++i) {
+    mpc::AttitudeThrustMapSettings<TestType> s;
+    s.max_tilt = TestType(i) * TestType(0.00999);  // up to 1.568, next to pi/2
+    s.max_thrust = TestType(1e6);
+    const mpc::AttitudeThrustMap<TestType> map(s);
+    const auto coefficients = map.smallAngleCoefficients();
+    for (int d = 0; d < 40; ++d) {
+      const double angle = d < 4 ? d * kPi / 2 : 2 * kPi * unit(rng);
+      const double length = std::pow(10.0, 6 * unit(rng) - 2);
+      const Eigen::Matrix<TestType, 3, 1> a(TestType(length * std::cos(angle)),
+                                            TestType(length * std::sin(angle)),
+                                            TestType(20 * unit(rng) - 5));
+      const TestType yaw = d % 3 == 0 ? TestType(0) : TestType(6 * unit(rng) - 3);
+      for (int map_kind = 0; map_kind < 2; ++map_kind) {
+        mpc::AttitudeCommand<TestType> out;
+        const AttitudeMapStatus status =
+            map_kind == 0 ? map.exact(a, out, yaw) : map.affine(a, coefficients, out, yaw);
+        REQUIRE(mpc::succeeded(status));
+        const long double cr = std::cos(static_cast<long double>(out.roll));
+        const long double sr = std::sin(static_cast<long double>(out.roll));
+        const long double cp = std::cos(static_cast<long double>(out.pitch));
+        const long double sp = std::sin(static_cast<long double>(out.pitch));
+        const long double tilt = std::atan2(std::hypot(cr * sp, sr), cr * cp);
+        INFO("max_tilt " << s.max_tilt << ", a = " << a.transpose() << ", yaw " << yaw
+                         << (map_kind == 0 ? ", exact" : ", affine"));
+        REQUIRE(tilt <= static_cast<long double>(s.max_tilt));
+        capped += out.limited;
+      }
+    }
+  }
+  CHECK(capped > 5000);
+}
+
+TEMPLATE_TEST_CASE("maps: a heading of pi has one value, +pi", "[attitude_map][ned]", float,
+                   double) {
+  // atan2 gives -pi for a sine of -0: -pi and +pi, one heading, came out as two values.
+  const mpc::AttitudeThrustMap<TestType> map;
+  const TestType pi = mpc::detail::pi<TestType>();
+  const Eigen::Matrix<TestType, 3, 1> a(TestType(1), TestType(0), TestType(0));
+  for (const TestType yaw : {-pi, pi, TestType(3) * pi, -TestType(3) * pi}) {
+    mpc::AttitudeCommand<TestType> out;
+    REQUIRE(map.exact(a, out, yaw) == AttitudeMapStatus::Success);
+    INFO("yaw " << yaw);
+    CHECK(out.yaw > -pi);
+    CHECK(std::abs(out.yaw) > TestType(3));
+    mpc::NedFrdSetpoint<TestType> ned;
+    REQUIRE(mpc::toNedFrd(map, out, ned, mpc::WorldFrame::NorthWestUp) ==
+            AttitudeMapStatus::Success);
+    CHECK(ned.yaw > -pi);
+    CHECK(ned.yaw <= pi);
+  }
+  CHECK(mpc::detail::wrapAngle(-pi) > -pi);
+  if (std::is_same<TestType, double>::value) {  // float's nearest to pi is above it: it wraps
+    CHECK(mpc::detail::wrapAngle(-pi) == pi);
+    CHECK(mpc::detail::wrapAngle(pi) == pi);
+  }
+}
+
+TEMPLATE_TEST_CASE("settings validation: subnormal mass, gravity or hover thrust is refused",
+                   "[attitude_map]", float, double) {
+  // A subnormal mass made 1/m infinite (every affine call refused) and cost the tilt limit its
+  // digits; m g underflowing to 0 passed "min_thrust <= m g" (found by a review).
+  constexpr TestType tiny = std::numeric_limits<TestType>::denorm_min() * TestType(64);
+  constexpr TestType root_of_smallest =
+      std::is_same<TestType, float>::value ? TestType(1e-20) : TestType(1e-160);
+  mpc::AttitudeThrustMapSettings<TestType> s;
+  s.min_thrust = TestType(0);
+  s.max_thrust = TestType(1);
+  s.mass = tiny;
+  CHECK(mpc::validate(s) == AttitudeMapStatus::InvalidSettings);
+  s.mass = TestType(0.05);
+  s.gravity = tiny;
+  CHECK(mpc::validate(s) == AttitudeMapStatus::InvalidSettings);
+  s.mass = root_of_smallest;  // both normal, their product m g below the smallest normal
+  s.gravity = root_of_smallest;
+  CHECK(mpc::validate(s) == AttitudeMapStatus::InvalidSettings);
+  const mpc::AttitudeThrustMap<TestType> map(s);
+  mpc::AttitudeCommand<TestType> out;
+  CHECK(map.exact(Eigen::Matrix<TestType, 3, 1>::Zero(), out) ==
+        AttitudeMapStatus::InvalidSettings);
+  s.mass = std::numeric_limits<TestType>::min() * TestType(4);  // the smallest normal ones pass
+  s.gravity = TestType(1);
+  s.max_thrust = TestType(1);
+  CHECK(mpc::validate(s) == AttitudeMapStatus::Success);
+}
+
 TEST_CASE("exact map: thrust pointing down and below free fall", "[attitude_map]") {
   const auto s = testSettings();
   const mpc::AttitudeThrustMap<double> map(s);
@@ -860,6 +953,58 @@ TEST_CASE("piecewise-linear thrust fit", "[attitude_map][fit]") {
   }
 }
 
+TEMPLATE_TEST_CASE("calibration: huge, overflowing, mismatched and aliased samples",
+                   "[attitude_map][fit]", float, double) {
+  // Found by a review: a residual whose square overflowed gave Success with an infinite RMS
+  // (the piecewise fit) or DegenerateSamples (the affine fit); a rotation that overflowed and
+  // sizes that disagree were not InvalidInput; breakpoints too close to differ were
+  // InvalidInput; a refit from the fit's own breakpoints read them after they were reset.
+  using Vector = Eigen::Matrix<TestType, Eigen::Dynamic, 1>;
+  using Matrix = Eigen::Matrix<TestType, Eigen::Dynamic, Eigen::Dynamic>;
+  const TestType huge = std::is_same<TestType, float>::value ? TestType(1e20) : TestType(1e160);
+  Vector thrust(6), a_z(6);
+  thrust << 1, 2, 3, 4, 5, 6;
+  a_z << TestType(1), TestType(2.5), TestType(2.9), TestType(4.2), TestType(5), TestType(6.1);
+  const Vector a_z_huge = a_z * huge;
+
+  mpc::PiecewiseThrustFit<TestType> curve;
+  REQUIRE(mpc::fitPiecewiseThrust(thrust, a_z, 2, curve) == AttitudeMapStatus::Success);
+  const TestType rms = curve.residual_rms;
+  CHECK(mpc::fitPiecewiseThrust(thrust, a_z_huge, 2, curve) == AttitudeMapStatus::Success);
+  CHECK(std::isfinite(curve.residual_rms));
+  CHECK(curve.residual_rms / huge == Approx(rms).epsilon(1e-3));
+
+  Matrix attitudes(6, 3), accelerations(6, 3);
+  for (int i = 0; i < 6; ++i) {
+    attitudes.row(i) << TestType(0.01) * TestType(i),
+        TestType(-0.02) * TestType(i) + TestType(0.003) * TestType(i % 2), TestType(0);
+    accelerations.row(i) << TestType(9.81) * attitudes(i, 1), TestType(-9.81) * attitudes(i, 0),
+        a_z_huge(i);
+  }
+  mpc::AffineFit<TestType> affine;
+  CHECK(mpc::fitAffine(attitudes, thrust, accelerations, affine) == AttitudeMapStatus::Success);
+  CHECK(affine.residual_rms.allFinite());
+  accelerations(2, 0) = accelerations(2, 1) = TestType(0.9) * std::numeric_limits<TestType>::max();
+  attitudes(2, 2) = TestType(0.7);  // finite, but its rotation into the heading overflows
+  CHECK(mpc::fitAffine(attitudes, thrust, accelerations, affine) ==
+        AttitudeMapStatus::InvalidInput);
+
+  CHECK(mpc::fitPiecewiseThrust(thrust, a_z.head(5), 2, curve) == AttitudeMapStatus::InvalidInput);
+  Vector close(6), steps(6);
+  const TestType one = TestType(1);
+  const TestType next = std::nextafter(one, TestType(2));
+  close << one, one, one, next, next, next;
+  steps << 1, 1, 1, 2, 2, 2;
+  CHECK(mpc::fitPiecewiseThrust(close, steps, 3, curve) == AttitudeMapStatus::DegenerateSamples);
+
+  REQUIRE(mpc::fitPiecewiseThrust(thrust, a_z, 3, curve) == AttitudeMapStatus::Success);
+  const Vector breakpoints = curve.curve.thrust.head(curve.curve.count);
+  CHECK(mpc::fitPiecewiseThrust(thrust, a_z, curve.curve.thrust.head(curve.curve.count), curve) ==
+        AttitudeMapStatus::Success);
+  REQUIRE(curve.curve.count == breakpoints.size());
+  CHECK(curve.curve.thrust.head(curve.curve.count) == breakpoints);
+}
+
 TEST_CASE("quaternion helper matches Eigen's AngleAxis product", "[attitude_map]") {
   std::mt19937 rng(4u);
   std::uniform_real_distribution<double> u(-3.0, 3.0);
@@ -870,6 +1015,32 @@ TEST_CASE("quaternion helper matches Eigen's AngleAxis product", "[attitude_map]
                                         Eigen::AngleAxisd(r, Eigen::Vector3d::UnitX());
     CHECK(mpc::detail::quaternionFromZyx(r, p, y).angularDistance(expected) < 1e-12);
     CHECK((mpc::detail::bodyZInWorld(r, p, y) - bodyZ(r, p, y)).norm() < 1e-12);
+  }
+}
+
+TEST_CASE("NED/FRD conversion: Euler angles are the canonical triple of the attitude",
+          "[attitude_map][ned]") {
+  // A command not from the map may pitch beyond ±pi/2; its NED triple was a valid but
+  // non-canonical one (pitch -2 for a command pitch of 2, found by a review).
+  const mpc::AttitudeThrustMap<double> map;
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> angle(-3.1, 3.1);
+  for (int i = 0; i < 2000; ++i) {
+    mpc::AttitudeCommand<double> command;
+    command.roll = angle(rng);
+    command.pitch = angle(rng);
+    command.yaw = angle(rng);
+    command.thrust = 5.0;
+    for (const auto world : {mpc::WorldFrame::EastNorthUp, mpc::WorldFrame::NorthWestUp}) {
+      mpc::NedFrdSetpoint<double> ned;
+      REQUIRE(mpc::toNedFrd(map, command, ned, world) == AttitudeMapStatus::Success);
+      INFO("command " << command.roll << " " << command.pitch << " " << command.yaw);
+      CHECK(std::abs(ned.pitch) <= kPi / 2);
+      CHECK(ned.roll > -kPi);
+      CHECK(ned.yaw > -kPi);
+      const Eigen::Matrix3d from_angles = rotZ(ned.yaw) * rotY(ned.pitch) * rotX(ned.roll);
+      CHECK((from_angles - ned.attitude.toRotationMatrix()).cwiseAbs().maxCoeff() < 1e-12);
+    }
   }
 }
 

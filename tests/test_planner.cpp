@@ -57,6 +57,21 @@ Eigen::Matrix<double, 3, kN> lemniscateReference(int step, double h = 0.2) {
 
 Vector6 start() { return (Vector6() << 0, 0, 0.2, 0.3, -0.2, 0.1).finished(); }
 
+/// The per-axis weights of `c` as the full 3N×3N matrices of setWeightMatrices.
+struct FullWeights {
+  MatrixX q, r, s;
+};
+FullWeights fullWeights(const Config& c) {
+  constexpr int n = 3 * kN;
+  FullWeights w{MatrixX::Zero(n, n), MatrixX::Zero(n, n), MatrixX::Zero(n, n)};
+  for (int i = 0; i < n; ++i) {
+    w.q(i, i) = c.tracking_weight(i % 3);
+    w.r(i, i) = c.input_weight(i % 3);
+    w.s(i, i) = c.input_change_weight(i % 3);
+  }
+  return w;
+}
+
 // The checks every step must pass, whatever its status.
 template <typename PlannerType>
 void checkCommandSane(const PlannerType& planner, const Config& config) {
@@ -377,16 +392,10 @@ TEST_CASE("planner: invalid config whose bounds exclude zero still returns a bou
 
 TEST_CASE("planner: setWeightMatrices with the diagonal weights gives the same plan",
           "[planner][weights]") {
-  constexpr int n = 3 * kN;
   auto diagonal = std::make_unique<Planner20>();
   auto full = std::make_unique<Planner20>();
-  const Config c = diagonal->config();
-  MatrixX q = MatrixX::Zero(n, n), r = q, s = q;
-  for (int i = 0; i < n; ++i) {
-    q(i, i) = c.tracking_weight(i % 3);
-    r(i, i) = c.input_weight(i % 3);
-    s(i, i) = c.input_change_weight(i % 3);
-  }
+  const FullWeights w = fullWeights(diagonal->config());
+  const MatrixX &q = w.q, &r = w.r, &s = w.s;
   REQUIRE(full->setWeightMatrices(q, r, s) == mpc::PlannerSetupStatus::Success);
   CHECK((MatrixX(full->hessian()) - MatrixX(diagonal->hessian())).cwiseAbs().maxCoeff() < 1e-12);
   for (auto* p : {diagonal.get(), full.get()}) {
@@ -460,6 +469,107 @@ TEST_CASE("planner: setWeightMatrices refuses bad matrices and keeps the old wei
     CHECK(planner->step(start(), lemniscateReference(0)) == mpc::PlannerStatus::Success);
     CHECK((planner->result().command - reference_planner->result().command).norm() < 1e-12);
   }
+}
+
+TEST_CASE("planner: setWeightMatrices judges symmetry and definiteness at any scale",
+          "[planner][weights]") {
+  // Found by a review: the tolerances were absolute below entries of 1, so a negative
+  // definite Q or S of small entries passed (and then H failed to factor and refused the
+  // planner), as did an asymmetry, while f was built from the asymmetric Q itself.
+  constexpr int n = 3 * kN;
+  const MatrixX identity = MatrixX::Identity(n, n);
+  auto planner = std::make_unique<Planner20>();
+  auto reference = std::make_unique<Planner20>();
+  const Vector6 x = start();
+  const auto keeps_old_weights = [&](const MatrixX& q, const MatrixX& r, const MatrixX& s) {
+    CHECK(planner->setWeightMatrices(q, r, s) == mpc::PlannerSetupStatus::InvalidConfig);
+    REQUIRE(planner->setupStatus() == mpc::PlannerSetupStatus::Success);
+    REQUIRE(planner->step(x, lemniscateReference(0)) == mpc::PlannerStatus::Success);
+    reference->step(x, lemniscateReference(0));
+    CHECK((planner->result().command - reference->result().command).norm() < 1e-12);
+    planner->reset();
+    reference->reset();
+  };
+  keeps_old_weights(-1e-13 * identity, 0.04 * identity, 0.005 * identity);
+  keeps_old_weights(1e-13 * identity, 0.04 * identity, -1e-13 * identity);
+  keeps_old_weights(-1e-13 * identity, 1e-16 * identity, MatrixX::Zero(n, n));
+  MatrixX lopsided = 1e-8 * identity;
+  lopsided(0, 1) = 9e-10;  // the upper triangle only: 9 % of the entries' scale
+  keeps_old_weights(lopsided, 4e-10 * identity, 5e-11 * identity);
+
+  SECTION("within rounding the symmetric part is used, for H and f alike") {
+    MatrixX q = identity;
+    q(0, 3) = 1e-12;  // asymmetric by rounding: accepted
+    auto symmetric = std::make_unique<Planner20>();
+    const MatrixX q_symmetric = 0.5 * (q + q.transpose());
+    REQUIRE(planner->setWeightMatrices(q, 0.04 * identity, 0.005 * identity) ==
+            mpc::PlannerSetupStatus::Success);
+    REQUIRE(symmetric->setWeightMatrices(q_symmetric, 0.04 * identity, 0.005 * identity) ==
+            mpc::PlannerSetupStatus::Success);
+    planner->step(x, lemniscateReference(0));
+    symmetric->step(x, lemniscateReference(0));
+    CHECK((planner->lastQp().gradient - symmetric->lastQp().gradient).norm() == 0.0);
+  }
+}
+
+TEST_CASE("planner: setWeightMatrices leaves the last step's QP as it was", "[planner][weights]") {
+  // The factor's scratch was the step's f and Û: lastQp().gradient read zero afterwards.
+  auto planner = std::make_unique<Planner20>();
+  REQUIRE(planner->step(start(), lemniscateReference(0)) == mpc::PlannerStatus::Success);
+  const VectorX gradient = planner->lastQp().gradient;
+  const Eigen::Vector3d command = planner->result().command;
+  REQUIRE(gradient.norm() > 0.0);
+  const FullWeights w = fullWeights(planner->config());
+  REQUIRE(planner->setWeightMatrices(w.q, w.r, w.s) == mpc::PlannerSetupStatus::Success);
+  CHECK(planner->lastQp().gradient == gradient);
+  CHECK(planner->result().command == command);
+}
+
+template <typename Scalar>
+void weightsScaledTogether(Scalar factor) {
+  constexpr int n = 10;
+  using PlannerType = mpc::Planner<n, Scalar>;
+  using Matrix = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
+  mpc::PlannerConfig<Scalar> base;
+  mpc::PlannerConfig<Scalar> scaled = base;
+  scaled.tracking_weight *= factor;
+  scaled.input_weight *= factor;
+  scaled.input_change_weight *= factor;
+  auto plain = std::make_unique<PlannerType>(base);
+  auto heavy = std::make_unique<PlannerType>(scaled);
+  auto full = std::make_unique<PlannerType>(base);
+  CAPTURE(factor);
+  REQUIRE(heavy->setupStatus() == mpc::PlannerSetupStatus::Success);
+  Matrix q = Matrix::Zero(3 * n, 3 * n), r = q, s = q;
+  for (int i = 0; i < 3 * n; ++i) {
+    q(i, i) = scaled.tracking_weight(i % 3);
+    r(i, i) = scaled.input_weight(i % 3);
+    s(i, i) = scaled.input_change_weight(i % 3);
+  }
+  REQUIRE(full->setWeightMatrices(q, r, s) == mpc::PlannerSetupStatus::Success);
+  mpc::State<Scalar> x;
+  x << Scalar(0), Scalar(0), Scalar(0.2), Scalar(0.3), Scalar(-0.2), Scalar(0.1);
+  const mpc::Lemniscate<Scalar> path;
+  Eigen::Matrix<Scalar, 3, n> reference;
+  const double tolerance = std::is_same<Scalar, float>::value ? 1e-3 : 1e-9;
+  for (int k = 0; k < 20; ++k) {
+    mpc::sampleHorizon(path, Scalar(0.2) * Scalar(k), Scalar(0.2), reference);
+    REQUIRE(plain->step(x, reference) == mpc::PlannerStatus::Success);
+    REQUIRE(heavy->step(x, reference) == mpc::PlannerStatus::Success);
+    REQUIRE(full->step(x, reference) == mpc::PlannerStatus::Success);
+    CAPTURE(k);
+    CHECK((plain->result().command - heavy->result().command).norm() < tolerance);
+    CHECK((plain->result().command - full->result().command).norm() < tolerance);
+    x = plantest::integrate<Scalar>(x, plain->result().command, Scalar(0.2));
+  }
+}
+
+TEST_CASE("planner: weights scaled together are accepted and give the same plan",
+          "[planner][weights]") {
+  // H's condition number is scale-free; the slack's block of weight 1 beside it made the
+  // factor's condition test refuse Q, R and S scaled by 10¹² in double (10⁶ in float).
+  for (const double factor : {1e-12, 1e12}) weightsScaledTogether<double>(factor);
+  for (const float factor : {1e-6f, 1e6f}) weightsScaledTogether<float>(factor);
 }
 
 TEST_CASE("planner: inside a sphere under InfeasibleRows::Drop is InsideObstacle",

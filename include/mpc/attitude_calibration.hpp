@@ -48,7 +48,8 @@ struct PiecewiseThrustFit {
 /// @param[in]  thrusts       k values (row or column vector), N.
 /// @param[in]  accelerations k x 3 world accelerations, m/s^2.
 /// @param[out] out           coefficients, per-axis residual RMS and sample count.
-/// @return Success; InvalidInput (sizes or NaN/Inf); TooFewSamples (k < 3); DegenerateSamples
+/// @return Success; InvalidInput (sizes, NaN/Inf, or a sample whose rotation into its heading
+///         frame, or a residual, is beyond the range); TooFewSamples (k < 3); DegenerateSamples
 ///         (pitch, roll or thrust does not vary: the slope is undetermined); NotMonotone (fitted
 ///         m_z <= 0 or m_x, m_y = 0: the map could not be inverted; coefficients still written).
 template <typename DerivedAttitude, typename DerivedThrust, typename DerivedAcceleration,
@@ -67,7 +68,9 @@ AttitudeMapStatus fitAffine(const Eigen::MatrixBase<DerivedAttitude>& attitudes,
 /// @param[in]  breakpoints            2 ... PiecewiseThrustCurve::max_breakpoints thrusts, N,
 ///                                    strictly increasing.
 /// @param[out] out                    curve, residual RMS and sample count.
-/// @return Success; InvalidInput (sizes, NaN/Inf, bad breakpoints); TooFewSamples (k <= n);
+/// The inputs may be views of `out`'s own curve (a refit from its breakpoints).
+/// @return Success; InvalidInput (sizes, NaN/Inf, bad breakpoints, a residual beyond the
+///         range); TooFewSamples (k <= n);
 ///         DegenerateSamples (some breakpoint value undetermined, e.g. an empty stretch);
 ///         NotMonotone (the fitted a_z does not strictly increase: not invertible).
 template <typename DerivedThrust, typename DerivedAcceleration, typename DerivedBreakpoints,
@@ -78,7 +81,9 @@ AttitudeMapStatus fitPiecewiseThrust(
     const Eigen::MatrixBase<DerivedBreakpoints>& breakpoints, PiecewiseThrustFit<Scalar>& out);
 
 /// As above with `segments` equal segments between the smallest and largest sample thrust
-/// (segments + 1 breakpoints, 1 <= segments < max_breakpoints, else InvalidInput).
+/// (segments + 1 breakpoints, 1 <= segments < max_breakpoints, else InvalidInput);
+/// DegenerateSamples when the thrusts are too close together for that many distinct
+/// breakpoints (all equal included).
 template <typename DerivedThrust, typename DerivedAcceleration, typename Scalar>
 AttitudeMapStatus fitPiecewiseThrust(
     const Eigen::MatrixBase<DerivedThrust>& thrusts,
@@ -128,7 +133,8 @@ AttitudeMapStatus fitAffine(const Eigen::MatrixBase<DerivedAttitude>& attitudes,
     a_x(i) = std::cos(yaw) * wx + std::sin(yaw) * wy;
     a_y(i) = -std::sin(yaw) * wx + std::cos(yaw) * wy;
     a_z(i) = static_cast<Scalar>(accelerations(i, 2));
-    if (!detail::allFiniteScalars(roll(i), pitch(i), yaw, thrust(i), wx, wy, a_z(i))) {
+    // Finite samples whose rotation overflows are out of range too.
+    if (!detail::allFiniteScalars(roll(i), pitch(i), yaw, thrust(i), a_x(i), a_y(i), a_z(i))) {
       return out.status = AttitudeMapStatus::InvalidInput;
     }
   }
@@ -137,10 +143,12 @@ AttitudeMapStatus fitAffine(const Eigen::MatrixBase<DerivedAttitude>& attitudes,
   }
   AffineCoefficients<Scalar> c{};
   Eigen::Matrix<Scalar, 3, 1> rms;
-  if (!detail::fitLine(pitch, a_x, c.m_x, c.c_x, rms(0)) ||
-      !detail::fitLine(roll, a_y, c.m_y, c.c_y, rms(1)) ||
-      !detail::fitLine(thrust, a_z, c.m_z, c.c_z, rms(2))) {
-    return out.status = AttitudeMapStatus::DegenerateSamples;
+  bool overflow = false;
+  if (!detail::fitLine(pitch, a_x, c.m_x, c.c_x, rms(0), overflow) ||
+      !detail::fitLine(roll, a_y, c.m_y, c.c_y, rms(1), overflow) ||
+      !detail::fitLine(thrust, a_z, c.m_z, c.c_z, rms(2), overflow)) {
+    return out.status =
+               overflow ? AttitudeMapStatus::InvalidInput : AttitudeMapStatus::DegenerateSamples;
   }
   out.coefficients = c;
   out.residual_rms = rms;
@@ -155,14 +163,15 @@ AttitudeMapStatus fitPiecewiseThrust(
     const Eigen::MatrixBase<DerivedAcceleration>& vertical_accelerations,
     const Eigen::MatrixBase<DerivedBreakpoints>& breakpoints, PiecewiseThrustFit<Scalar>& out) {
   constexpr int max_n = PiecewiseThrustCurve<Scalar>::max_breakpoints;
-  out = PiecewiseThrustFit<Scalar>{};
   const Eigen::Index k = thrusts.size();
   const Eigen::Index n = breakpoints.size();
   detail::DynamicVector<Scalar> thrust, a_z, knots;
-  if (n < 2 || n > max_n || !detail::copyVector(thrusts, k, thrust) ||
-      !detail::copyVector(vertical_accelerations, k, a_z) ||
-      !detail::copyVector(breakpoints, n, knots) || !thrust.allFinite() || !a_z.allFinite() ||
-      !knots.allFinite()) {
+  // The inputs are copied before `out` is reset: they may be its own curve (a refit).
+  const bool copied = n >= 2 && n <= max_n && detail::copyVector(thrusts, k, thrust) &&
+                      detail::copyVector(vertical_accelerations, k, a_z) &&
+                      detail::copyVector(breakpoints, n, knots);
+  out = PiecewiseThrustFit<Scalar>{};
+  if (!copied || !thrust.allFinite() || !a_z.allFinite() || !knots.allFinite()) {
     return out.status = AttitudeMapStatus::InvalidInput;
   }
   for (Eigen::Index j = 1; j < n; ++j) {
@@ -194,7 +203,12 @@ AttitudeMapStatus fitPiecewiseThrust(
   out.curve.count = static_cast<int>(n);
   out.curve.thrust.head(n) = knots;
   out.curve.acceleration.head(n) = values;
-  out.residual_rms = std::sqrt((design * values - a_z).squaredNorm() / static_cast<Scalar>(k));
+  const Scalar rms = detail::residualRms(design, values, a_z);
+  if (!std::isfinite(rms)) {  // a residual beyond the range: samples out of range
+    out.curve = PiecewiseThrustCurve<Scalar>{};
+    return out.status = AttitudeMapStatus::InvalidInput;
+  }
+  out.residual_rms = rms;
   for (Eigen::Index j = 1; j < n; ++j) {
     if (!(values(j) > values(j - 1))) {
       return out.status = AttitudeMapStatus::NotMonotone;
@@ -208,10 +222,12 @@ AttitudeMapStatus fitPiecewiseThrust(
     const Eigen::MatrixBase<DerivedThrust>& thrusts,
     const Eigen::MatrixBase<DerivedAcceleration>& vertical_accelerations, int segments,
     PiecewiseThrustFit<Scalar>& out) {
+  detail::DynamicVector<Scalar> thrust, a_z;
+  const bool copied = detail::copyVector(thrusts, thrusts.size(), thrust) &&
+                      detail::copyVector(vertical_accelerations, thrust.size(), a_z);
   out = PiecewiseThrustFit<Scalar>{};
-  detail::DynamicVector<Scalar> thrust;
-  if (segments < 1 || segments >= PiecewiseThrustCurve<Scalar>::max_breakpoints ||
-      !detail::copyVector(thrusts, thrusts.size(), thrust) || !thrust.allFinite()) {
+  if (segments < 1 || segments >= PiecewiseThrustCurve<Scalar>::max_breakpoints || !copied ||
+      !thrust.allFinite()) {
     return out.status = AttitudeMapStatus::InvalidInput;
   }
   if (thrust.size() <= segments + 1) {
@@ -220,13 +236,19 @@ AttitudeMapStatus fitPiecewiseThrust(
   }
   const Scalar lo = thrust.minCoeff();
   const Scalar hi = thrust.maxCoeff();
-  if (!(hi > lo)) {  // every sample at one thrust: no slope to fit
-    out.samples = static_cast<int>(thrust.size());
-    return out.status = AttitudeMapStatus::DegenerateSamples;
-  }
   const detail::DynamicVector<Scalar> knots =
       detail::DynamicVector<Scalar>::LinSpaced(segments + 1, lo, hi);
-  return fitPiecewiseThrust(thrusts, vertical_accelerations, knots, out);
+  if (!knots.allFinite()) {  // a spread beyond the range
+    return out.status = AttitudeMapStatus::InvalidInput;
+  }
+  // Every sample at one thrust, or a spread too small for distinct breakpoints: no slope to fit.
+  for (Eigen::Index j = 1; j < knots.size(); ++j) {
+    if (!(knots(j) > knots(j - 1))) {
+      out.samples = static_cast<int>(thrust.size());
+      return out.status = AttitudeMapStatus::DegenerateSamples;
+    }
+  }
+  return fitPiecewiseThrust(thrust, a_z, knots, out);
 }
 
 }  // namespace mpc

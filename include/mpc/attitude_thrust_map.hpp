@@ -10,6 +10,7 @@
 #include <Eigen/Geometry>
 
 #include <cmath>
+#include <limits>
 
 /// \file
 ///
@@ -104,7 +105,9 @@ struct AttitudeThrustMapSettings {
 };
 
 /// Success when the settings are usable, InvalidSettings otherwise: every value finite,
-/// mass > 0, gravity > 0, 0 <= max_tilt < pi/2 (with a finite tangent),
+/// mass, gravity and m g positive normal numbers (not below the smallest normal, where a
+/// product keeps too few digits for the limits, and 1/m and the hover thrust would be lost),
+/// 0 <= max_tilt < pi/2 (with a finite tangent),
 /// 0 <= min_thrust <= m g <= max_thrust with min_thrust < max_thrust and
 /// 2·max_thrust² finite, and
 /// 0 < hover_thrust_normalised <= 1. Update together with AttitudeThrustMapSettings.
@@ -115,7 +118,8 @@ AttitudeMapStatus validate(const AttitudeThrustMapSettings<Scalar>& s) {
                                 s.min_thrust, s.max_thrust)) {
     return bad;
   }
-  if (!(s.mass > Scalar(0)) || !(s.gravity > Scalar(0))) {
+  constexpr Scalar smallest_normal = std::numeric_limits<Scalar>::min();
+  if (!(s.mass >= smallest_normal) || !(s.gravity >= smallest_normal)) {
     return bad;
   }
   const Scalar tan_tilt = std::tan(s.max_tilt);
@@ -125,7 +129,7 @@ AttitudeMapStatus validate(const AttitudeThrustMapSettings<Scalar>& s) {
   }
   const Scalar hover = s.mass * s.gravity;
   if (!(s.min_thrust >= Scalar(0)) || !(s.min_thrust < s.max_thrust) || !std::isfinite(hover) ||
-      !(hover >= s.min_thrust) || !(hover <= s.max_thrust)) {
+      !(hover >= smallest_normal) || !(hover >= s.min_thrust) || !(hover <= s.max_thrust)) {
     return bad;
   }
   // The thrust cap compares squares (|t|² ≤ max_thrust²): they must exist.
@@ -240,12 +244,15 @@ AttitudeMapStatus validate(const AffineCoefficients<Scalar>& c) {
 ///   2. t_z is clipped into [min_thrust, max_thrust].
 ///   3. Only the horizontal part is shrunk (direction kept) so that the tilt <= max_tilt, i.e.
 ///      |t_h| <= t_z tan(max_tilt), and |t| <= max_thrust, i.e. |t_h| <= sqrt(max^2 - t_z^2).
+///      The tilt aimed at is max_tilt less 16 units of rounding (detail::tiltCap), so that the
+///      rounding of the angles never puts the output's tilt above max_tilt.
 ///   Then min_thrust <= t_z <= T <= max_thrust, and the status is Limited if any step changed t.
 ///
 /// affine(): theta = (a_x - c_x) / m_x, phi = (a_y - c_y) / m_y, T = (a_z - c_z) / m_z (or the
 /// inverse thrust curve), accelerations in the heading frame; T <= 0 gives BelowFreeFall as
 /// above, T is clipped to [min_thrust, max_thrust], and (phi, theta) are scaled down together
-/// when hypot(phi, theta) > max_tilt, which bounds the true tilt acos(cos phi cos theta).
+/// when hypot(phi, theta) > max_tilt (the same cap as exact's), which bounds the true tilt
+/// acos(cos phi cos theta).
 ///
 /// Fallbacks (failure statuses): level attitude at the requested yaw (0 if not finite) and hover
 /// thrust m g with normalised hover_thrust_normalised; with invalid settings, thrust m g if that
@@ -317,10 +324,11 @@ class AttitudeThrustMap {
   /// Fills yaw-wrapped angles, thrust, normalised thrust and quaternion.
   void fill(Command& out, Scalar roll, Scalar pitch, Scalar yaw, Scalar thrust, bool limited) const;
 
-  Settings settings_;                       ///< as given
-  AttitudeMapStatus status_;                ///< validate(settings_)
-  Scalar tan_max_tilt_ = Scalar(0);         ///< tan(max_tilt)
-  Scalar fallback_thrust_ = Scalar(0);      ///< hover thrust m g, N (sanitised if settings invalid)
+  Settings settings_;                   ///< as given
+  AttitudeMapStatus status_;            ///< validate(settings_)
+  Scalar tilt_cap_ = Scalar(0);         ///< detail::tiltCap(max_tilt): the tilt the limits aim at
+  Scalar tan_tilt_cap_ = Scalar(0);     ///< tan(tilt_cap_)
+  Scalar fallback_thrust_ = Scalar(0);  ///< hover thrust m g, N (sanitised if settings invalid)
   Scalar fallback_normalised_ = Scalar(0);  ///< hover normalised thrust (sanitised)
 };
 

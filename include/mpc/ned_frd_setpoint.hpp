@@ -25,7 +25,7 @@ struct NedFrdSetpoint {
   Eigen::Quaternion<Scalar> attitude = Eigen::Quaternion<Scalar>::Identity();
   /// NED/FRD roll, rad (ZYX Euler of `attitude`; positive = right side down), in (-pi, pi].
   Scalar roll = Scalar(0);
-  /// NED/FRD pitch, rad (positive = nose up), in (-pi, pi].
+  /// NED/FRD pitch, rad (positive = nose up), in [-pi/2, pi/2] (the canonical ZYX triple).
   Scalar pitch = Scalar(0);
   /// NED/FRD yaw, rad (heading from north toward east), in (-pi, pi].
   Scalar yaw = Scalar(0);
@@ -78,9 +78,20 @@ AttitudeMapStatus toNedFrd(const AttitudeThrustMap<Scalar>& map,
   // change adds a +90 deg yaw on the left.
   const Scalar yaw_offset =
       world == WorldFrame::EastNorthUp ? detail::pi<Scalar>() / Scalar(2) : Scalar(0);
-  out.roll = detail::wrapAngle(source.roll);
-  out.pitch = detail::wrapAngle(-source.pitch);
-  out.yaw = detail::wrapAngle(yaw_offset - source.yaw);
+  Scalar roll = source.roll;
+  Scalar pitch = detail::wrapAngle(-source.pitch);
+  Scalar yaw = yaw_offset - source.yaw;
+  // A pitch beyond ±pi/2 (a command not from the map) is the same rotation as
+  // (roll + pi, ±pi − pitch, yaw + pi): the canonical triple has |pitch| <= pi/2.
+  const Scalar half_pi = detail::pi<Scalar>() / Scalar(2);
+  if (pitch > half_pi || pitch < -half_pi) {
+    pitch = (pitch > Scalar(0) ? detail::pi<Scalar>() : -detail::pi<Scalar>()) - pitch;
+    roll += detail::pi<Scalar>();
+    yaw += detail::pi<Scalar>();
+  }
+  out.roll = detail::wrapAngle(roll);
+  out.pitch = pitch;
+  out.yaw = detail::wrapAngle(yaw);
   const Scalar thrust = std::max(source.thrust, Scalar(0));
   out.thrust_body_z = -thrust;
   out.thrust_normalised = status == AttitudeMapStatus::Success ? map.normalisedThrust(thrust)

@@ -80,8 +80,12 @@ class Planner {
   /// matrices (about 3·(3N)² scalars) and, when the weights couple the
   /// axes, the QP workspace for a dense H. Matrices that are not finite,
   /// symmetric and 3N×3N with Q, S ≥ 0 and R > 0 are refused (InvalidConfig)
-  /// and the previous weights kept; an H that then fails to factor refuses
-  /// the planner (configIssue() Hessian) until weights that factor are set.
+  /// and the previous weights kept (symmetry and definiteness are judged
+  /// relative to each matrix's largest entry; within rounding the symmetric
+  /// part is used); an H that then fails to factor, or whose condition number
+  /// exceeds qp.max_condition, refuses the planner (configIssue() Hessian)
+  /// until weights that factor are set. result() and lastQp() stay those of
+  /// the last step, whose H was the old one: hessian() gives the new.
   template <typename DerivedQ, typename DerivedR, typename DerivedS>
   PlannerSetupStatus setWeightMatrices(const Eigen::MatrixBase<DerivedQ>& q,
                                        const Eigen::MatrixBase<DerivedR>& r,

@@ -76,9 +76,11 @@ struct PlannerConfig {
   /// start where the vehicle is. false: eq. 21 exactly.
   bool aps_measured_near_obstacles = true;
   // -- fallbacks
-  Scalar slack_penalty = Scalar(1e4);  ///< linear price of the obstacle slack (exact penalty)
-  Scalar slack_weight = Scalar(1);     ///< quadratic price of the slack (keeps H definite)
-  Scalar braking_time = Scalar(0.5);   ///< braking command u = clamp(−v / braking_time)
+  /// Linear price of the obstacle slack: exact (a feasible hard QP's plan) while it exceeds
+  /// the rows' multipliers, which grow with the weights: scale it with Q, R and S.
+  Scalar slack_penalty = Scalar(1e4);
+  Scalar slack_weight = Scalar(1);    ///< quadratic price of the slack (keeps H definite)
+  Scalar braking_time = Scalar(0.5);  ///< braking command u = clamp(−v / braking_time)
   /// Consecutive steps the previous plan may stand in for a failed QP; the
   /// next failure brakes. Each reuse moves the plan on by the stages elapsed
   /// (one when steps come h apart), so beyond a few steps it holds its last

@@ -34,9 +34,10 @@ enum class PlannerStatus {
   BudgetExhausted,            ///< the step's active-set budget ran out: previous plan
                               ///< moved on, else braking (see fallback)
   InvalidState,               ///< NaN/Inf in the measured state, or a state so large that
-                              ///< the cost overflows: braking command
-  InvalidReference,           ///< NaN/Inf, wrong size, or so large that the cost
-                              ///< overflows: braking command
+                              ///< the QP's gradient f overflows: braking command
+  InvalidReference,           ///< NaN/Inf, wrong size, or so large that the QP's gradient
+                              ///< f overflows (the cost's value may overflow first: a
+                              ///< finite f is solved): braking command
   InvalidTime,                ///< the step's time is not finite or not after the last
                               ///< step's: braking command, the clock and plan kept
   InvalidConfig,              ///< the planner's configuration was refused (see
@@ -121,7 +122,8 @@ enum class ConfigIssue {
                       ///< max_refinements, max_plan_reuse ≥ 0
   Budget,             ///< active_set_budget ≥ 0; qp tolerances finite and > 0,
                       ///< its counts ≥ 0
-  Hessian,            ///< the resulting H is not positive definite enough to factor
+  Hessian,            ///< the resulting H is not positive definite enough to factor, or
+                      ///< its condition number exceeds qp.max_condition
 };
 
 constexpr const char* toString(ConfigIssue issue) {
@@ -140,7 +142,8 @@ constexpr const char* toString(ConfigIssue issue) {
              "max_plan_reuse >= 0";
     case ConfigIssue::Budget:
       return "active-set budget and QP counts must be >= 0, QP tolerances finite and > 0";
-    case ConfigIssue::Hessian: return "the QP Hessian is not positive definite";
+    case ConfigIssue::Hessian:
+      return "the QP Hessian is not positive definite or too ill-conditioned";
   }
   return "unknown";
 }

@@ -52,12 +52,22 @@ bool solveLeastSquares(DynamicMatrix<Scalar>& design, const DynamicVector<Scalar
   return true;
 }
 
+/// Root-mean-square of design * solution - rhs without overflow of its squares (stableNorm);
+/// not finite only when a residual itself overflows.
+template <typename Scalar>
+Scalar residualRms(const DynamicMatrix<Scalar>& design, const DynamicVector<Scalar>& solution,
+                   const DynamicVector<Scalar>& rhs) {
+  const DynamicVector<Scalar> residual = design * solution - rhs;
+  return residual.stableNorm() / std::sqrt(static_cast<Scalar>(rhs.size()));
+}
+
 /// Straight-line fit y ~= slope * x + intercept over k >= 2 points.
 /// @param[out] rms root-mean-square residual of the fit.
-/// @return false when the x values are (numerically) all equal, i.e. the slope is undetermined.
+/// @return false when the x values are (numerically) all equal, i.e. the slope is
+///         undetermined, or, with `overflow` set, when a residual is beyond the range.
 template <typename Scalar>
 bool fitLine(const DynamicVector<Scalar>& x, const DynamicVector<Scalar>& y, Scalar& slope,
-             Scalar& intercept, Scalar& rms) {
+             Scalar& intercept, Scalar& rms, bool& overflow) {
   const Eigen::Index k = x.size();
   DynamicMatrix<Scalar> design(k, 2);
   design.col(0) = x;
@@ -69,8 +79,9 @@ bool fitLine(const DynamicVector<Scalar>& x, const DynamicVector<Scalar>& y, Sca
   }
   slope = solution(0);
   intercept = solution(1);
-  rms = std::sqrt((design * solution - y).squaredNorm() / static_cast<Scalar>(k));
-  return std::isfinite(rms);
+  rms = residualRms(design, solution, y);
+  overflow = !std::isfinite(rms);
+  return !overflow;
 }
 
 }  // namespace mpc::detail

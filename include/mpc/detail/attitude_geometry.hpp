@@ -30,6 +30,15 @@ bool allFiniteScalars(Scalars... values) {
   return (std::isfinite(values) && ...);
 }
 
+/// The tilt the map's limits aim at for a limit of max_tilt: 16 units of rounding below it. A
+/// tilt reached at the cap is computed through a tangent, a product and an arctangent (roll
+/// and pitch through two), each rounding by about one unit, so the returned angles' tilt stays
+/// at or below max_tilt.
+template <typename Scalar>
+Scalar tiltCap(Scalar max_tilt) {
+  return max_tilt - Scalar(16) * std::numeric_limits<Scalar>::epsilon() * max_tilt;
+}
+
 /// The plane vector (a, b), finite, scaled along its own direction to length `cap` when it
 /// is longer (true then). Direction first, then length: cap / |(a, b)| could underflow for a
 /// huge vector and lose the cap's digits, and |(a, b)| itself overflows when both components
@@ -49,10 +58,13 @@ bool shrinkToLength(Scalar& a, Scalar& b, Scalar cap) {
   return true;
 }
 
-/// Angle wrapped to (-pi, pi]; finite input gives finite output.
+/// Angle wrapped to (-pi, pi]; finite input gives finite output. atan2 returns -pi (rounded)
+/// for a sine of -0 or a cosine of -1 at a tiny negative sine: that heading is given as +pi,
+/// so that each one has a single value.
 template <typename Scalar>
 Scalar wrapAngle(Scalar angle) {
-  return std::atan2(std::sin(angle), std::cos(angle));
+  const Scalar wrapped = std::atan2(std::sin(angle), std::cos(angle));
+  return wrapped <= -pi<Scalar>() ? pi<Scalar>() : wrapped;
 }
 
 /// Body z axis (the thrust direction) in world coordinates for R = Rz(yaw) Ry(pitch) Rx(roll),

@@ -14,7 +14,8 @@ template <typename Scalar>
 AttitudeThrustMap<Scalar>::AttitudeThrustMap(const Settings& settings)
     : settings_(settings), status_(validate(settings)) {
   if (status_ == AttitudeMapStatus::Success) {
-    tan_max_tilt_ = std::tan(settings_.max_tilt);
+    tilt_cap_ = detail::tiltCap(settings_.max_tilt);
+    tan_tilt_cap_ = std::tan(tilt_cap_);
     fallback_thrust_ = settings_.mass * settings_.gravity;  // within [min, max] by validate()
     fallback_normalised_ = settings_.hover_thrust_normalised;
     return;
@@ -95,7 +96,7 @@ AttitudeMapStatus AttitudeThrustMap<Scalar>::exact(const Vector3& acceleration, 
   // (max - v)(max + v) avoids overflow and cancellation of max^2 - v^2.
   const Scalar max_t = settings_.max_thrust;
   const Scalar h_max =
-      std::min(v * tan_max_tilt_, std::sqrt(std::max(Scalar(0), (max_t - v) * (max_t + v))));
+      std::min(v * tan_tilt_cap_, std::sqrt(std::max(Scalar(0), (max_t - v) * (max_t + v))));
   if (detail::shrinkToLength(h_x, h_y, h_max)) limited = true;
 
   // Attitude with body z along (h_x, h_y, v) in the heading frame, where R = Ry(theta) Rx(phi)
@@ -151,7 +152,7 @@ AttitudeMapStatus AttitudeThrustMap<Scalar>::affine(const Vector3& acceleration,
   // The true tilt acos(cos phi cos theta) is the hypotenuse of a right spherical triangle with
   // legs phi and theta, never longer than the planar hypot(phi, theta): bounding the latter by
   // max_tilt bounds the tilt, and common scaling keeps the commanded horizontal direction.
-  if (detail::shrinkToLength(roll, pitch, settings_.max_tilt)) limited = true;
+  if (detail::shrinkToLength(roll, pitch, tilt_cap_)) limited = true;
   fill(out, roll, pitch, yaw, thrust, limited);
   return limited ? AttitudeMapStatus::Limited : AttitudeMapStatus::Success;
 }

@@ -118,7 +118,10 @@ Scalar Planner<N, Scalar, MaxObstacles, MaxRows>::hessianEntry(int i, int j) con
 }
 
 // Factors blockdiag(H, slack_weight), read entry by entry (no 3N×3N copy),
-// then forms H⁻¹Φᵀ, per axis unless the weights are full.
+// then forms H⁻¹Φᵀ, per axis unless the weights are full. qp.max_condition
+// judges H alone: the slack's block, of the size its weight gives, would
+// otherwise refuse weights that are only scaled (H's condition number is
+// scale-free). Set-up: the scratch vectors may allocate (N > 52 in double).
 template <int N, typename Scalar, int MaxObstacles, int MaxRows>
 ConfigIssue Planner<N, Scalar, MaxObstacles, MaxRows>::factor() {
   const auto entry = [this](Eigen::Index i, Eigen::Index j) {
@@ -126,13 +129,28 @@ ConfigIssue Planner<N, Scalar, MaxObstacles, MaxRows>::factor() {
     return hessianEntry(static_cast<int>(i), static_cast<int>(j));
   };
   using Dense = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
-  qp_.settings = config_.qp;  // max_condition judges H here
+  qp_.settings = config_.qp;
+  qp_.settings.max_condition = std::numeric_limits<Scalar>::infinity();
   if (!succeeded(qp_.setHessian(Dense::NullaryExpr(qp_vars, qp_vars, entry)))) {
     return ConfigIssue::Hessian;
   }
+  QpVector row, image;
+  detail::allocate(row, qp_vars, 1);
+  detail::allocate(image, qp_vars, 1);
+  // cond₁(H) = ‖H‖₁‖H⁻¹‖₁, the columns of H⁻¹ one product each.
+  Scalar norm_h = Scalar(0);
+  Scalar norm_hinv = Scalar(0);
+  for (int j = 0; j < num_inputs; ++j) {
+    Scalar column = Scalar(0);
+    for (int i = 0; i < num_inputs; ++i) column += std::abs(hessianEntry(i, j));
+    norm_h = std::max(norm_h, column);
+    row.setZero();
+    row(j) = Scalar(1);
+    qp_.multiplyByHessianInverse(row, image);
+    norm_hinv = std::max(norm_hinv, image.head(num_inputs).cwiseAbs().sum());
+  }
+  if (!(norm_h * norm_hinv <= config_.qp.max_condition)) return ConfigIssue::Hessian;
   // Row 3c + a of Φ (sample c + 1, axis a) is φ_{c−j} at inputs 3j + a, j ≤ c.
-  QpVector& row = inputs_;
-  QpVector& image = gradient_;
   for (int c = 0; c < N; ++c) {
     for (int a = 0; a < input_size; ++a) {
       row.setZero();
@@ -145,8 +163,6 @@ ConfigIssue Planner<N, Scalar, MaxObstacles, MaxRows>::factor() {
       }
     }
   }
-  inputs_.setZero();
-  gradient_.setZero();
   return ConfigIssue::None;
 }
 
@@ -169,23 +185,33 @@ PlannerSetupStatus Planner<N, Scalar, MaxObstacles, MaxRows>::setWeightMatrices(
     return PlannerSetupStatus::InvalidConfig;
   }
   using Dense = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
-  // Definiteness by Cholesky: M > 0 if M factors; M ≥ 0 if M + δI factors
-  // for a δ of rounding size relative to M's scale.
-  const auto check = [](const auto& m, bool strictly) {
+  // Symmetric to rounding, relative to M's largest entry (any scale: scaling Q,
+  // R and S together only scales H); then its symmetric part, which the cost
+  // uses throughout. Definiteness by Cholesky: M > 0 if M factors; M ≥ 0 if
+  // M + δI factors for a δ of rounding size relative to M's scale (the zero
+  // matrix is ≥ 0).
+  const auto check = [](const auto& m, bool strictly, Dense& symmetric) {
     if (m.rows() != num_inputs || m.cols() != num_inputs || !m.allFinite()) return false;
-    Dense dense = m;
-    const Scalar scale = std::max(Scalar(1), dense.cwiseAbs().maxCoeff());
+    const Dense dense = m;
+    const Scalar scale = dense.cwiseAbs().maxCoeff();
+    if (!(scale > Scalar(0))) {
+      symmetric = dense;
+      return !strictly;
+    }
     const Scalar asymmetry = detail::byPrecision<Scalar>(1e-9, 1e-5) * scale;
     if ((dense - dense.transpose()).cwiseAbs().maxCoeff() > asymmetry) return false;
+    symmetric = Scalar(0.5) * (dense + dense.transpose());
+    Dense factor = symmetric;
     if (!strictly) {
-      dense.diagonal().array() += Scalar(1e3) * std::numeric_limits<Scalar>::epsilon() * scale;
+      factor.diagonal().array() += Scalar(1e3) * std::numeric_limits<Scalar>::epsilon() * scale;
     }
-    return detail::choleskyInPlace(dense);
+    return detail::choleskyInPlace(factor);
   };
-  const ConfigIssue issue = !check(q, false)   ? ConfigIssue::TrackingWeight
-                            : !check(r, true)  ? ConfigIssue::InputWeight
-                            : !check(s, false) ? ConfigIssue::InputChangeWeight
-                                               : ConfigIssue::None;
+  Dense q_symmetric, r_symmetric, s_symmetric;
+  const ConfigIssue issue = !check(q, false, q_symmetric)   ? ConfigIssue::TrackingWeight
+                            : !check(r, true, r_symmetric)  ? ConfigIssue::InputWeight
+                            : !check(s, false, s_symmetric) ? ConfigIssue::InputChangeWeight
+                                                            : ConfigIssue::None;
   if (issue != ConfigIssue::None) return PlannerSetupStatus::InvalidConfig;
   // Φ = C'B' and C'A' from the closed form, then the cost maps of eq. 11.
   Dense phi_full = Dense::Zero(num_inputs, num_inputs);
@@ -203,8 +229,9 @@ PlannerSetupStatus Planner<N, Scalar, MaxObstacles, MaxRows>::setWeightMatrices(
   full.from_reference.resize(num_inputs, num_inputs);
   full.from_previous_input.resize(num_inputs, input_size);
   full.hinv_phi_t.resize(num_inputs, num_inputs);
-  detail::condensedCost<Scalar>(phi_full, free_positions, q, r, s, full.hessian, full.from_state,
-                                full.from_reference, full.from_previous_input);
+  detail::condensedCost<Scalar>(phi_full, free_positions, q_symmetric, r_symmetric, s_symmetric,
+                                full.hessian, full.from_state, full.from_reference,
+                                full.from_previous_input);
   full_ = std::move(full);
   config_issue_ = factor();
   return setupStatus();
