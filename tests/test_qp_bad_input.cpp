@@ -296,6 +296,93 @@ TEST_CASE("QP bad input: caller-supplied row directions", "[qp][bad-input][direc
                QpStatus::InvalidInput);
 }
 
+TEST_CASE("QP bad input: settings it cannot honour are refused", "[qp][bad-input]") {
+  // A negative tolerance made every allowance negative, so that any violation passed the
+  // acceptance tests (found by a review); the planner checked its own, the solver did not.
+  GoodProblem p;
+  mpc::QpSolver<double> solver(3, 2);
+  REQUIRE(solver.setHessian(p.H) == QpSetupStatus::Success);
+  REQUIRE(solveGood(solver, p) == QpStatus::Optimal);
+  const mpc::QpSettings<double> good;
+  const auto refused = [&](const auto& spoil) {
+    solver.settings = good;
+    spoil(solver.settings);
+    checkRefused(solver, solveGood(solver, p), QpStatus::InvalidInput);
+  };
+  refused([](auto& s) { s.primal_tolerance = -1.0; });
+  refused([](auto& s) { s.dual_tolerance = kNaN; });
+  refused([](auto& s) { s.inaccurate_ratio = 0.0; });
+  refused([](auto& s) { s.pivot_tolerance = kInf; });
+  refused([](auto& s) { s.max_condition = -1.0; });
+  refused([](auto& s) { s.max_iterations = -1; });
+  refused([](auto& s) { s.max_rebuilds = -2; });
+  refused([](auto& s) { s.refinement_steps = -1; });
+  solver.settings = good;
+  CHECK(solveGood(solver, p) == QpStatus::Optimal);
+}
+
+TEST_CASE("QP bad input: warm starts read sides by sign, and a refused one cancels",
+          "[qp][bad-input]") {
+  // A floating-point warm start was cast to signed char: NaN or 10¹⁰ is undefined
+  // behaviour. A wrong length left an earlier warm start pending.
+  GoodProblem p;
+  mpc::QpSolver<double> reference(3, 2), solver(3, 2);
+  REQUIRE(reference.setHessian(p.H) == QpSetupStatus::Success);
+  REQUIRE(solver.setHessian(p.H) == QpSetupStatus::Success);
+  REQUIRE(solveGood(reference, p) == QpStatus::Optimal);
+  const Eigen::Matrix<signed char, Eigen::Dynamic, 1> sides = reference.activeSet();
+  Vec junk(5);
+  for (int c = 0; c < 5; ++c) {
+    junk(c) = sides(c) > 0 ? 1e10 : (sides(c) < 0 ? -0.25 : kNaN);
+  }
+  REQUIRE(reference.setWarmStart(sides) == QpSetupStatus::Success);
+  REQUIRE(solver.setWarmStart(junk) == QpSetupStatus::Success);
+  REQUIRE(solveGood(reference, p) == QpStatus::Optimal);
+  REQUIRE(solveGood(solver, p) == QpStatus::Optimal);
+  CHECK(solver.info().warm_started);
+  CHECK(solver.info().iterations == reference.info().iterations);
+  CHECK(solver.solution() == reference.solution());
+
+  REQUIRE(solver.setWarmStart(sides) == QpSetupStatus::Success);
+  CHECK(solver.setWarmStart(Vec::Zero(4)) == QpSetupStatus::InvalidInput);
+  REQUIRE(solveGood(solver, p) == QpStatus::Optimal);
+  CHECK_FALSE(solver.info().warm_started);
+}
+
+TEST_CASE("QP bad input: one variable's directions in any storage order", "[qp][bad-input]") {
+  // For n = 1 a 1×m matrix is stored row-major by Eigen: its columns, one entry each,
+  // are contiguous, and were refused as if they were not.
+  mpc::QpSolver<double> solver(1, 2);
+  REQUIRE(solver.setHessian(Mat::Constant(1, 1, 2.0)) == QpSetupStatus::Success);
+  const Vec f = Vec::Constant(1, -4.0), lb = Vec::Constant(1, -10), ub = Vec::Constant(1, 10);
+  const Mat a = (Mat(2, 1) << 1.0, -1.0).finished();
+  const Vec la = (Vec(2) << -kInf, -0.5).finished(), ua = (Vec(2) << 0.5, kInf).finished();
+  const Eigen::RowVector2d directions(0.5, -0.5);  // H⁻¹Aᵀ
+  REQUIRE(solver.solveWithDirections(f, lb, ub, a, la, ua, directions) == QpStatus::Optimal);
+  CHECK(solver.solution()(0) == Approx(0.5));
+}
+
+TEST_CASE("QP bad input: an H that grows the workspace keeps the last answer and warm start",
+          "[qp][bad-input]") {
+  // Beyond MaxBlock setHessian moves to a workspace for any H; the answer and a pending
+  // warm start stayed in the old one (solution() read zero, the warm start was dropped).
+  mpc::QpSolver<double, 4, 0, 2> solver;
+  const Eigen::Vector4d f(-1, -2, -3, -4), lb = Eigen::Vector4d::Constant(-1),
+                                           ub = Eigen::Vector4d::Constant(1);
+  REQUIRE(solver.setHessian(Eigen::Matrix4d::Identity()) == QpSetupStatus::Success);
+  REQUIRE(solver.solve(f, lb, ub) == QpStatus::Optimal);
+  const Eigen::Vector4d x = solver.solution();
+  const Eigen::Matrix<signed char, 4, 1> sides = solver.activeSet();
+  REQUIRE(solver.setWarmStart(sides) == QpSetupStatus::Success);
+  const Eigen::Matrix4d dense = Eigen::Matrix4d::Constant(0.5) + Eigen::Matrix4d::Identity();
+  REQUIRE(solver.setHessian(dense) == QpSetupStatus::Success);
+  REQUIRE(solver.maxBlock() == 4);
+  CHECK(solver.solution() == x);
+  CHECK(solver.activeSet() == sides);
+  REQUIRE(solver.solve(f, lb, ub) == QpStatus::Optimal);
+  CHECK(solver.info().warm_started);
+}
+
 TEST_CASE("QP bad input: float solver refuses the same inputs", "[qp][bad-input][float]") {
   const float inf = std::numeric_limits<float>::infinity();
   const float nan = std::numeric_limits<float>::quiet_NaN();

@@ -36,6 +36,27 @@ py::array readOnlyView(const Scalar* data, py::ssize_t size, py::handle owner) {
   return view;
 }
 
+/// An array argument as C-ordered Scalars: NumPy's own when it is one, else a copy
+/// (another dtype, Fortran order, negative strides, or a broadcast view's zero
+/// strides, which Eigen would read as "the default"). TypeError when it is not
+/// numbers.
+template <typename Scalar>
+using Numbers = py::array_t<Scalar, py::array::c_style | py::array::forcecast>;
+
+/// Whether an array holds a vector: shape (n,), or one row or one column.
+inline bool isVector(const py::array& a) {
+  return a.ndim() == 1 || (a.ndim() == 2 && (a.shape(0) == 1 || a.shape(1) == 1));
+}
+
+/// A vector argument of exactly Size numbers; ValueError otherwise.
+template <int Size, typename Scalar = double>
+Eigen::Matrix<Scalar, Size, 1> fixedVector(const Numbers<Scalar>& a, const char* name) {
+  if (!isVector(a) || a.size() != Size) {
+    throw py::value_error(std::string(name) + " must have " + std::to_string(Size) + " entries");
+  }
+  return Eigen::Map<const Eigen::Matrix<Scalar, Size, 1>>(a.data());
+}
+
 /// Binds the planners of one scalar type (planner_bindings.hpp: bindPlanners).
 void bindPlannersDouble(py::module_& m);
 void bindPlannersFloat(py::module_& m);

@@ -148,7 +148,16 @@ void bindQpSolver(py::module_& m, const std::string& name) {
   using Solver = QpSolver<Scalar>;
   using Vector = Eigen::Matrix<Scalar, Eigen::Dynamic, 1>;
   using Rows = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-  using VectorRef = Eigen::Ref<const Vector>;
+  using Array = Numbers<Scalar>;
+  const auto vector = [](const Array& a, Eigen::Index size, const char* message) {
+    if (!isVector(a) || a.size() != size) throw py::value_error(message);
+    return Eigen::Map<const Vector>(a.data(), size);
+  };
+  const auto matrix = [](const Array& a, Eigen::Index rows, Eigen::Index cols,
+                         const char* message) {
+    if (a.ndim() != 2 || a.shape(0) != rows || a.shape(1) != cols) throw py::value_error(message);
+    return Eigen::Map<const Rows>(a.data(), rows, cols);
+  };
   py::class_<Solver>(m, name.c_str(), "mpc::QpSolver with run-time sizes (qp_solver.hpp)")
       .def(py::init([](int num_vars, int max_rows) {
              if (num_vars < 1 || max_rows < 0) {
@@ -160,35 +169,37 @@ void bindQpSolver(py::module_& m, const std::string& name) {
       .def_readwrite("settings", &Solver::settings)
       .def(
           "set_hessian",
-          [](Solver& s, Eigen::Ref<const Rows> h) {
-            if (h.rows() != s.numVars() || h.cols() != s.numVars()) {
-              throw py::value_error("H must be num_vars × num_vars");
-            }
-            return s.setHessian(h);
+          [matrix](Solver& s, const Array& h) {
+            return s.setHessian(
+                matrix(h, s.numVars(), s.numVars(), "H must be num_vars × num_vars"));
           },
           py::arg("H"), "Factors H once; returns a QpSetupStatus.")
       .def(
           "solve",
-          [](Solver& s, VectorRef f, VectorRef lb, VectorRef ub,
-             std::optional<Eigen::Ref<const Rows>> a, std::optional<VectorRef> la,
-             std::optional<VectorRef> ua) {
+          [vector, matrix](Solver& s, const Array& f_in, const Array& lb_in, const Array& ub_in,
+                           std::optional<Array> a_in, std::optional<Array> la_in,
+                           std::optional<Array> ua_in) {
             const int n = s.numVars();
-            if (f.size() != n || lb.size() != n || ub.size() != n) {
-              throw py::value_error("f, lb and ub must have num_vars entries");
-            }
-            const Rows none(0, n);
-            const Vector empty(0);
-            const bool rows = a.has_value();
-            if (rows != la.has_value() || rows != ua.has_value()) {
+            const char* sizes = "f, lb and ub must have num_vars entries";
+            const auto f = vector(f_in, n, sizes);
+            const auto lb = vector(lb_in, n, sizes);
+            const auto ub = vector(ub_in, n, sizes);
+            const bool rows = a_in.has_value();
+            if (rows != la_in.has_value() || rows != ua_in.has_value()) {
               throw py::value_error("give A, lA and uA together");
             }
-            if (rows && (a->cols() != n || la->size() != a->rows() || ua->size() != a->rows() ||
-                         a->rows() > s.maxRows())) {
-              throw py::value_error("A must be m × num_vars with m <= max_rows, lA and uA m");
+            if (!rows) {
+              py::gil_scoped_release release;
+              return s.solve(f, lb, ub);
             }
+            const char* shapes = "A must be m × num_vars with m <= max_rows, lA and uA m";
+            const Eigen::Index m = a_in->ndim() == 2 ? a_in->shape(0) : -1;
+            if (m > s.maxRows()) throw py::value_error(shapes);
+            const auto a = matrix(*a_in, m, n, shapes);
+            const auto la = vector(*la_in, m, shapes);
+            const auto ua = vector(*ua_in, m, shapes);
             py::gil_scoped_release release;
-            if (!rows) return s.solve(f, lb, ub);
-            return s.solve(f, lb, ub, *a, *la, *ua);
+            return s.solve(f, lb, ub, a, la, ua);
           },
           py::arg("f"), py::arg("lb"), py::arg("ub"), py::arg("A") = py::none(),
           py::arg("lA") = py::none(), py::arg("uA") = py::none(),
@@ -201,7 +212,14 @@ void bindQpSolver(py::module_& m, const std::string& name) {
             if (active.ndim() != 1 || (kind != 'i' && kind != 'u' && kind != 'b')) {
               throw py::type_error("active must be a 1-D integer array of sides -1, 0, 1");
             }
-            const auto sides = active.cast<Eigen::Matrix<long long, Eigen::Dynamic, 1>>();
+            using Sides = Eigen::Matrix<long long, Eigen::Dynamic, 1>;
+            using Unsigned = Eigen::Matrix<unsigned long long, Eigen::Dynamic, 1>;
+            // Unsigned values beyond long long's range would wrap to negative sides.
+            if (kind == 'u' && (active.cast<Unsigned>().array() > 1ULL).any()) {
+              throw py::value_error("active sides must be -1, 0 or 1");
+            }
+            const Sides sides = kind == 'u' ? Sides(active.cast<Unsigned>().cast<long long>())
+                                            : active.cast<Sides>();
             if ((sides.array() < -1).any() || (sides.array() > 1).any()) {
               throw py::value_error("active sides must be -1, 0 or 1");
             }
@@ -278,17 +296,18 @@ void bindAttitude(py::module_& m) {
       .def_property_readonly("setup_status", &Map::setupStatus)
       .def(
           "exact",
-          [](const Map& map, const Eigen::Vector3d& a, double yaw) {
+          [](const Map& map, const Numbers<double>& a, double yaw) {
             Command out;
-            const AttitudeMapStatus status = map.exact(a, out, yaw);
+            const AttitudeMapStatus status = map.exact(fixedVector<3>(a, "acceleration"), out, yaw);
             return py::make_tuple(status, out);
           },
           py::arg("acceleration"), py::arg("yaw") = 0.0, "-> (AttitudeMapStatus, AttitudeCommand)")
       .def(
           "affine",
-          [](const Map& map, const Eigen::Vector3d& a, const Coefficients& c, double yaw) {
+          [](const Map& map, const Numbers<double>& a, const Coefficients& c, double yaw) {
             Command out;
-            const AttitudeMapStatus status = map.affine(a, c, out, yaw);
+            const AttitudeMapStatus status =
+                map.affine(fixedVector<3>(a, "acceleration"), c, out, yaw);
             return py::make_tuple(status, out);
           },
           py::arg("acceleration"), py::arg("coefficients"), py::arg("yaw") = 0.0)
@@ -316,12 +335,12 @@ void bindTrajectoryAndModel(py::module_& m) {
   using L = Lemniscate<double>;
   py::class_<L>(m, "Lemniscate", "the paper's reference: lemniscate of Bernoulli")
       .def(py::init([](double focus_distance, double period, double height,
-                       const Eigen::Vector3d& centre) {
+                       const Numbers<double>& centre) {
              L l;
              l.focus_distance = focus_distance;
              l.period = period;
              l.height = height;
-             l.centre = centre;
+             l.centre = fixedVector<3>(centre, "centre");
              return l;
            }),
            py::arg("focus_distance") = 1.0, py::arg("period") = 20.0, py::arg("height") = 0.75,
@@ -340,26 +359,31 @@ void bindTrajectoryAndModel(py::module_& m) {
       "3×n: column j is the reference at t + (j+1)h");
   m.def(
       "step_model",
-      [](const Eigen::Matrix<double, 6, 1>& x, const Eigen::Vector3d& u, double h) {
-        return Eigen::Matrix<double, 6, 1>(stepModel<double>(x, u, h));
+      [](const Numbers<double>& x, const Numbers<double>& u, double h) {
+        return Eigen::Matrix<double, 6, 1>(
+            stepModel<double>(fixedVector<6>(x, "x"), fixedVector<3>(u, "u"), h));
       },
       py::arg("x"), py::arg("u"), py::arg("h"), "x[k+1] = A x[k] + B u[k] (eq. 1)");
   using O = Obstacle<double>;
   py::class_<O>(m, "Obstacle", "a safety sphere, optionally moving")
-      .def(py::init([](const Eigen::Vector3d& centre, double radius,
-                       const Eigen::Vector3d& velocity, std::optional<double> time) {
+      .def(py::init([](const Numbers<double>& centre, double radius,
+                       const Numbers<double>& velocity, std::optional<double> time) {
              O o;
-             o.centre = centre;
+             o.centre = fixedVector<3>(centre, "centre");
              o.radius = radius;
-             o.velocity = velocity;
+             o.velocity = fixedVector<3>(velocity, "velocity");
              o.time = time;
              return o;
            }),
            py::arg("centre"), py::arg("radius") = 0.25,
            py::arg("velocity") = Eigen::Vector3d::Zero(), py::arg("time") = py::none())
-      .def_readwrite("centre", &O::centre)
+      .def_property(
+          "centre", [](const O& o) { return o.centre; },
+          [](O& o, const Numbers<double>& v) { o.centre = fixedVector<3>(v, "centre"); })
       .def_readwrite("radius", &O::radius)
-      .def_readwrite("velocity", &O::velocity)
+      .def_property(
+          "velocity", [](const O& o) { return o.velocity; },
+          [](O& o, const Numbers<double>& v) { o.velocity = fixedVector<3>(v, "velocity"); })
       .def_readwrite("time", &O::time);
 }
 

@@ -206,12 +206,9 @@ void bindPlanner(py::module_& m, const std::string& name) {
       .def_property_readonly("qp", [](const View& v) { return v.result->qp; })
       .def_property_readonly("min_clearance",
                              [](const View& v) { return v.result->min_clearance; });
-  // Any strides: C- or Fortran-ordered arrays and slices are read in place.
-  using AnyStrides = Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic>;
-  using Reference =
-      Eigen::Ref<const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>, 0, AnyStrides>;
-  using StateRef =
-      Eigen::Ref<const Eigen::Matrix<Scalar, Eigen::Dynamic, 1>, 0, Eigen::InnerStride<>>;
+  // C-ordered: a 3×N reference is read row-major in place, anything else is copied first.
+  using Reference = Eigen::Map<const Eigen::Matrix<Scalar, 3, N, Eigen::RowMajor>>;
+  using Stacked = Eigen::Map<const Eigen::Matrix<Scalar, 3 * N, 1>>;
   py::class_<P>(m, name.c_str(), "mpc::Planner<N, Scalar> (use mpc.Planner(horizon, scalar))")
       .def(py::init([](const std::string& preset, const py::kwargs& config) {
              return std::make_unique<P>(makeConfig<Scalar>(preset, config));
@@ -240,25 +237,35 @@ void bindPlanner(py::module_& m, const std::string& name) {
           "Forgets the previous plan, applied input and APS prediction; the clock runs on.")
       .def(
           "step",
-          [](py::object self, StateRef state, Reference reference, std::optional<double> time) {
-            if (state.size() != 6) throw py::value_error("state must have 6 entries (p, v)");
-            const bool as_matrix = reference.rows() == 3 && reference.cols() == N;
-            const bool as_vector = reference.rows() == 3 * N && reference.cols() == 1;
+          [](py::object self, const Numbers<Scalar>& state, const Numbers<Scalar>& reference,
+             std::optional<double> time) {
+            if (!isVector(state) || state.size() != 6) {
+              throw py::value_error("state must have 6 entries (p, v)");
+            }
+            const bool as_matrix =
+                reference.ndim() == 2 && reference.shape(0) == 3 && reference.shape(1) == N;
+            const bool as_vector =
+                reference.size() == 3 * N &&
+                (reference.ndim() == 1 || (reference.ndim() == 2 && reference.shape(1) == 1));
             if (!as_matrix && !as_vector) {
               throw py::value_error("reference must be 3×" + std::to_string(N) +
                                     " or a vector of " + std::to_string(3 * N) + " entries");
             }
             P& p = self.cast<P&>();
-            const State<Scalar> x = state;
-            {
-              // The arrays stay alive (held by the call); the planner reads
-              // the reference in place, in any Eigen shape.
+            const State<Scalar> x = Eigen::Map<const State<Scalar>>(state.data());
+            const auto run = [&](const auto& desired) {
+              // The arrays stay alive (held by the call) while the planner reads them.
               py::gil_scoped_release release;
               if (time) {
-                p.get().step(static_cast<Scalar>(*time), x, reference);
+                p.get().step(static_cast<Scalar>(*time), x, desired);
               } else {
-                p.get().step(x, reference);
+                p.get().step(x, desired);
               }
+            };
+            if (as_matrix) {
+              run(Reference(reference.data()));
+            } else {
+              run(Stacked(reference.data()));
             }
             return View{self, &p.get().result()};
           },

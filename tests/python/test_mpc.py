@@ -247,6 +247,48 @@ def test_reference_layouts_are_read_in_place_and_agree():
         mpc.Planner(20).step(START, reference.reshape(1, -1, order="F"))
 
 
+def test_broadcast_and_reversed_arrays_are_read_as_numpy_shows_them():
+    # A broadcast view (zero strides) was read as a dense block past its data, and
+    # negative strides were refused with TypeError (found by a review).
+    goal = np.array([1.0, 2.0, 3.0])
+    backing = np.full(200, 77.0)
+    backing[:3] = goal
+    broadcast = np.broadcast_to(backing[:3, None], (3, 20))
+    assert broadcast.strides[1] == 0
+    expected = mpc.Planner(20).step(START, np.ascontiguousarray(broadcast)).command.copy()
+    assert np.array_equal(mpc.Planner(20).step(START, broadcast).command, expected)
+    state = np.broadcast_to(np.array([0.5]), (6,))
+    assert np.array_equal(mpc.Planner(20).step(state, broadcast).command,
+                          mpc.Planner(20).step(state.copy(), broadcast.copy()).command)
+    reference = lemniscate_reference(0)
+    flipped = np.ascontiguousarray(reference[:, ::-1])[:, ::-1]  # negative strides
+    assert flipped.strides[1] < 0
+    assert np.array_equal(mpc.Planner(20).step(START[::-1].copy()[::-1], flipped).command,
+                          mpc.Planner(20).step(START, reference).command)
+
+
+def test_arrays_of_the_wrong_shape_raise_value_error():
+    planner = mpc.Planner(20)
+    solver = mpc.QpSolver(2, 1)
+    attitude = mpc.AttitudeThrustMap()
+    for call in (lambda: planner.step(np.zeros((2, 3)), lemniscate_reference(0)),
+                 lambda: planner.step(START, np.zeros((3, 20, 1))),
+                 lambda: mpc.step_model(np.zeros(5), np.zeros(3), 0.2),
+                 lambda: attitude.exact(np.zeros(2)),
+                 lambda: mpc.Obstacle(centre=(1.0, 2.0)),
+                 lambda: solver.set_hessian(np.eye(2)[:, :, None]),
+                 lambda: solver.solve(np.zeros((2, 2)), -np.ones(2), np.ones(2)),
+                 lambda: solver.solve(np.zeros(2), -np.ones(2), np.ones(2),
+                                      np.zeros((1, 2, 1)), np.zeros(1), np.ones(1))):
+        with pytest.raises(ValueError):
+            call()
+    obstacle = mpc.Obstacle(centre=(0.0, 0.0, 0.75))
+    with pytest.raises(ValueError):
+        obstacle.centre = (1.0, 2.0)
+    with pytest.raises(TypeError):
+        mpc.step_model(np.array(["a"] * 6), np.zeros(3), 0.2)
+
+
 def test_wrong_values_name_their_field():
     with pytest.raises(TypeError, match="tracking_weight"):
         mpc.Planner(20, tracking_weight=(1, 2))
@@ -279,6 +321,8 @@ def test_warm_start_refuses_what_is_not_a_side():
     assert solver.set_warm_start(np.array([0, 1, 0])) == mpc.QpSetupStatus.InvalidInput
     with pytest.raises(ValueError):
         solver.set_warm_start(np.array([300, 0]))
+    with pytest.raises(ValueError):  # would wrap to -1 as a signed integer
+        solver.set_warm_start(np.array([2**64 - 1, 0], dtype=np.uint64))
     with pytest.raises(TypeError):
         solver.set_warm_start(np.array([0.7, 0.0]))
 

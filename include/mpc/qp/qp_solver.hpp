@@ -163,10 +163,11 @@ class QpSolver {
                                const Eigen::MatrixBase<DerivedD>& row_directions);
 
   /// Starts the next solve from `active` (n + maxRows() sides, for example
-  /// the previous solve's activeSet(), shifted one MPC stage). Constraints
-  /// that are dependent or out of range for the next problem are skipped; a
-  /// wrong guess costs iterations, never correctness. InvalidInput (and no
-  /// warm start) for a wrong length.
+  /// the previous solve's activeSet(), shifted one MPC stage), each entry
+  /// read by its sign (NaN: inactive). Constraints that are dependent or out
+  /// of range for the next problem are skipped; a wrong guess costs
+  /// iterations, never correctness. InvalidInput (and no warm start, an
+  /// earlier one cancelled) for a wrong length.
   template <typename DerivedS>
   QpSetupStatus setWarmStart(const Eigen::MatrixBase<DerivedS>& active);
 

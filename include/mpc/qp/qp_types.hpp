@@ -111,6 +111,10 @@ enum class QpSide : signed char {
 /// Solver settings. Defaults depend on the scalar's precision so that the same
 /// struct serves `double` and `float`. The tolerances are relative; the exact
 /// tests are documented at QpStatus.
+///
+/// solve() refuses settings it cannot honour (InvalidInput, zero answer): a
+/// negative count, or a tolerance, ratio or condition limit that is not finite
+/// and positive (a negative tolerance would pass any violation).
 template <typename Scalar>
 struct QpSettings {
   // -- work bounds

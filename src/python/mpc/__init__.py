@@ -3,8 +3,10 @@
 The same compiled planner, QP solver and attitude map as the C++ library
 (the extension module mpc._mpc). Statuses are enums: a refused step is
 reported in its result, exactly as in C++, and still carries a safe command;
-wrong shapes raise ValueError, unknown options or values of the wrong type
-TypeError. An object (planner, solver) must not be used from two threads at
+array arguments of the wrong shape raise ValueError (any dtype, order or
+strides is taken: a copy is made where needed), arguments that are not
+numbers, unknown options, and configuration fields of the wrong type or
+shape TypeError. An object (planner, solver) must not be used from two threads at
 once: the GIL is released while it works.
 """
 

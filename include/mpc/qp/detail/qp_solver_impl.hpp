@@ -5,6 +5,9 @@
 
 #include <mpc/qp/qp_solver.hpp>
 
+#include <algorithm>
+#include <cmath>
+
 namespace mpc {
 
 template <typename Scalar, int NumVars, int MaxRows, int MaxBlock>
@@ -32,10 +35,24 @@ QpSetupStatus QpSolver<Scalar, NumVars, MaxRows, MaxBlock>::setHessian(
     const Eigen::MatrixBase<DerivedH>& hessian) {
   const QpSetupStatus status = core().setHessian(hessian);
   if (state_.largest_block <= maxBlock()) return status;
-  // A block beyond the workspace's: move to one for any H (set-up, once).
-  grown_.emplace(detail::QpLayout(numVars(), maxRows(), numVars()).size());
+  // A block beyond the workspace's: move to one for any H (set-up, once),
+  // with the last solve's answer and a pending warm start.
+  // (It grows once: the grown workspace holds any H.)
+  const detail::QpLayout from = layout();
+  const detail::QpLayout to(numVars(), maxRows(), numVars());
+  grown_.emplace(to.size());
+  const auto carry = [](long at, long to_at, long count, const auto* in, auto* out) {
+    std::copy(in + at, in + at + count, out + to_at);
+  };
+  for (const detail::QpVector v : {detail::kX, detail::kBoundMultipliers}) {
+    carry(from.vector(v), to.vector(v), numVars(), workspace_.scalar, grown_->scalar);
+  }
+  carry(from.rowVector(detail::kRowMultipliers), to.rowVector(detail::kRowMultipliers), maxRows(),
+        workspace_.scalar, grown_->scalar);
+  const long sides = numVars() + maxRows();
+  carry(from.activeSigns(), to.activeSigns(), sides, workspace_.sign, grown_->sign);
+  carry(from.warmSigns(), to.warmSigns(), sides, workspace_.sign, grown_->sign);
   state_.max_block = numVars();
-  state_.warm_pending = false;
   return core().setHessian(hessian);
 }
 
@@ -63,7 +80,13 @@ QpStatus QpSolver<Scalar, NumVars, MaxRows, MaxBlock>::solveImpl(
   const Eigen::Index m = A.rows();
   const bool shapes_ok =
       m <= maxRows() && (m == 0 || A.cols() == numVars()) && lA.size() == m && uA.size() == m;
-  if (!state_.hessian_ready || !shapes_ok || !directions_ok ||
+  const auto positive = [](Scalar v) { return v > Scalar(0) && std::isfinite(v); };
+  const QpSettings<Scalar>& s = settings;
+  const bool settings_ok = s.max_iterations >= 0 && s.max_rebuilds >= 0 &&
+                           s.refinement_steps >= 0 && positive(s.primal_tolerance) &&
+                           positive(s.dual_tolerance) && positive(s.inaccurate_ratio) &&
+                           positive(s.pivot_tolerance) && positive(s.max_condition);
+  if (!state_.hessian_ready || !shapes_ok || !directions_ok || !settings_ok ||
       !solver.loadVectors(f, lb, ub, lA, uA)) {
     return solver.refuse(QpStatus::InvalidInput);
   }
@@ -100,8 +123,9 @@ QpStatus QpSolver<Scalar, NumVars, MaxRows, MaxBlock>::solveWithDirections(
     const Eigen::MatrixBase<DerivedD>& row_directions) {
   static_assert((DerivedD::Flags & Eigen::DirectAccessBit) != 0,
                 "QpSolver::solveWithDirections reads the directions in place: pass stored columns");
+  // Columns of one entry (n = 1) are contiguous in any storage order.
   const bool ok = row_directions.rows() == numVars() && row_directions.cols() == A.rows() &&
-                  (A.rows() == 0 || row_directions.rowStride() == 1);
+                  (A.rows() == 0 || numVars() == 1 || row_directions.rowStride() == 1);
   return solveImpl(f, lb, ub, A, lA, uA, row_directions.derived().data(),
                    row_directions.colStride(), ok);
 }
@@ -110,9 +134,16 @@ template <typename Scalar, int NumVars, int MaxRows, int MaxBlock>
 template <typename DerivedS>
 QpSetupStatus QpSolver<Scalar, NumVars, MaxRows, MaxBlock>::setWarmStart(
     const Eigen::MatrixBase<DerivedS>& active) {
-  if (active.size() != numVars() + maxRows()) return QpSetupStatus::InvalidInput;
+  if (active.size() != numVars() + maxRows()) {
+    state_.warm_pending = false;
+    return QpSetupStatus::InvalidInput;
+  }
+  // Read by sign, whatever the type: 5 is Upper, −7 Lower, NaN Inactive.
   signed char* warm = signData() + layout().warmSigns();
-  for (Eigen::Index c = 0; c < active.size(); ++c) warm[c] = static_cast<signed char>(active(c));
+  for (Eigen::Index c = 0; c < active.size(); ++c) {
+    const auto side = active(c);
+    warm[c] = static_cast<signed char>(side > 0 ? 1 : (side < 0 ? -1 : 0));
+  }
   state_.warm_pending = true;
   return QpSetupStatus::Success;
 }
