@@ -471,6 +471,32 @@ TEST_CASE("planner: setWeightMatrices refuses bad matrices and keeps the old wei
   }
 }
 
+TEST_CASE("planner: an enum option out of range refuses the configuration", "[planner][config]") {
+  // Cast from an integer (a configuration read from a file) such a field acted as one of
+  // the other choices, unreported (found by a review of the Python module).
+  const auto refused = [](const Config& c) {
+    auto planner = std::make_unique<Planner20>(c);
+    CHECK(planner->setupStatus() == mpc::PlannerSetupStatus::InvalidConfig);
+    CHECK(planner->configIssue() == mpc::ConfigIssue::Option);
+    CHECK(planner->step(start(), lemniscateReference(0)) == mpc::PlannerStatus::InvalidConfig);
+    CHECK(planner->result().fallback == mpc::Fallback::Braking);
+  };
+  Config c;
+  c.row_policy = static_cast<mpc::ObstacleRowPolicy>(7);
+  refused(c);
+  c = Config();
+  c.infeasible_rows = static_cast<mpc::InfeasibleRows>(-1);
+  refused(c);
+  c = Config();
+  c.smoothing = static_cast<mpc::SmoothingMode>(2);
+  refused(c);
+  CHECK(std::string(mpc::toString(mpc::ConfigIssue::Option)).find("row policy") !=
+        std::string::npos);
+  CHECK(std::string(mpc::toString(static_cast<mpc::SmoothingMode>(2))) == "unknown");
+  CHECK(std::string(mpc::toString(static_cast<mpc::InfeasibleRows>(-1))) == "unknown");
+  CHECK(std::string(mpc::toString(static_cast<mpc::ObstacleRowPolicy>(7))) == "unknown");
+}
+
 TEST_CASE("planner: setWeightMatrices judges symmetry and definiteness at any scale",
           "[planner][weights]") {
   // Found by a review: the tolerances were absolute below entries of 1, so a negative

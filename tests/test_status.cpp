@@ -56,7 +56,7 @@ TEST_CASE("status: every enum names its values and says which succeeded", "[stat
   checkConvention<AttitudeMapStatus>(static_cast<int>(AttitudeMapStatus::NotMonotone) + 1,
                                      {AttitudeMapStatus::Success, AttitudeMapStatus::Limited});
   checkNames<mpc::Fallback>(static_cast<int>(mpc::Fallback::Braking) + 1);
-  checkNames<mpc::ConfigIssue>(static_cast<int>(mpc::ConfigIssue::Hessian) + 1);
+  checkNames<mpc::ConfigIssue>(static_cast<int>(mpc::ConfigIssue::Option) + 1);
 }
 
 TEST_CASE("status: the version header spells the project's version", "[status]") {

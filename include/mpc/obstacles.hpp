@@ -37,7 +37,11 @@ enum class ObstacleRowPolicy {
 };
 
 constexpr const char* toString(ObstacleRowPolicy policy) {
-  return policy == ObstacleRowPolicy::FirstCollision ? "first-collision" : "every-collision";
+  switch (policy) {
+    case ObstacleRowPolicy::FirstCollision: return "first-collision";
+    case ObstacleRowPolicy::EveryCollision: return "every-collision";
+  }
+  return "unknown";
 }
 
 /// True when the obstacle is usable: finite, radius > 0.

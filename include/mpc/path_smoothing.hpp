@@ -14,7 +14,11 @@ namespace mpc {
 enum class SmoothingMode { Asynchronous, Continuous };
 
 constexpr const char* toString(SmoothingMode mode) {
-  return mode == SmoothingMode::Asynchronous ? "aps" : "cps";
+  switch (mode) {
+    case SmoothingMode::Asynchronous: return "aps";
+    case SmoothingMode::Continuous: return "cps";
+  }
+  return "unknown";
 }
 
 /// What the smoother decided for one step.

@@ -20,7 +20,11 @@ enum class InfeasibleRows {
 };
 
 constexpr const char* toString(InfeasibleRows rule) {
-  return rule == InfeasibleRows::Soften ? "soften" : "drop";
+  switch (rule) {
+    case InfeasibleRows::Soften: return "soften";
+    case InfeasibleRows::Drop: return "drop";
+  }
+  return "unknown";
 }
 
 /// Planner configuration. The numbers default to the paper's values (§4);

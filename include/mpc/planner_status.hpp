@@ -124,6 +124,7 @@ enum class ConfigIssue {
                       ///< its counts ≥ 0
   Hessian,            ///< the resulting H is not positive definite enough to factor, or
                       ///< its condition number exceeds qp.max_condition
+  Option,             ///< row_policy, infeasible_rows, smoothing: one of their enumerators
 };
 
 constexpr const char* toString(ConfigIssue issue) {
@@ -144,6 +145,8 @@ constexpr const char* toString(ConfigIssue issue) {
       return "active-set budget and QP counts must be >= 0, QP tolerances finite and > 0";
     case ConfigIssue::Hessian:
       return "the QP Hessian is not positive definite or too ill-conditioned";
+    case ConfigIssue::Option:
+      return "row policy, infeasible-rows rule and smoothing must be one of their values";
   }
   return "unknown";
 }

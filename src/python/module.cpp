@@ -101,7 +101,8 @@ void bindStatuses(py::module_& m) {
       .value("ActivationMargin", ConfigIssue::ActivationMargin)
       .value("Fallbacks", ConfigIssue::Fallbacks)
       .value("Budget", ConfigIssue::Budget)
-      .value("Hessian", ConfigIssue::Hessian);
+      .value("Hessian", ConfigIssue::Hessian)
+      .value("Option", ConfigIssue::Option);
   bindNamed<InfeasibleRows>(m, "InfeasibleRows")
       .value("Soften", InfeasibleRows::Soften)
       .value("Drop", InfeasibleRows::Drop);

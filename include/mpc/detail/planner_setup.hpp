@@ -79,6 +79,13 @@ ConfigIssue Planner<N, Scalar, MaxObstacles, MaxRows>::validate(const Config& c)
   if (!std::isfinite(c.activation_margin) || !(c.activation_margin >= Scalar(0))) {
     return ConfigIssue::ActivationMargin;
   }
+  // An enum field cast from an out-of-range integer (a config read from a file, say).
+  if ((c.row_policy != ObstacleRowPolicy::FirstCollision &&
+       c.row_policy != ObstacleRowPolicy::EveryCollision) ||
+      (c.infeasible_rows != InfeasibleRows::Soften && c.infeasible_rows != InfeasibleRows::Drop) ||
+      (c.smoothing != SmoothingMode::Asynchronous && c.smoothing != SmoothingMode::Continuous)) {
+    return ConfigIssue::Option;
+  }
   if (!positive(c.slack_penalty) || !positive(c.slack_weight) || !positive(c.braking_time) ||
       c.max_refinements < 0 || c.max_plan_reuse < 0) {
     return ConfigIssue::Fallbacks;
