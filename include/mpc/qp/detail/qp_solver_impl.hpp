@@ -6,7 +6,8 @@
 #include <mpc/qp/qp_solver.hpp>
 
 #include <algorithm>
-#include <cmath>
+#include <limits>
+#include <type_traits>
 
 namespace mpc {
 
@@ -80,12 +81,13 @@ QpStatus QpSolver<Scalar, NumVars, MaxRows, MaxBlock>::solveImpl(
   const Eigen::Index m = A.rows();
   const bool shapes_ok =
       m <= maxRows() && (m == 0 || A.cols() == numVars()) && lA.size() == m && uA.size() == m;
-  const auto positive = [](Scalar v) { return v > Scalar(0) && std::isfinite(v); };
+  // Without branches (a fixed cost of every solve); a NaN fails both comparisons.
+  constexpr Scalar inf = std::numeric_limits<Scalar>::infinity();
   const QpSettings<Scalar>& s = settings;
-  const bool settings_ok = s.max_iterations >= 0 && s.max_rebuilds >= 0 &&
-                           s.refinement_steps >= 0 && positive(s.primal_tolerance) &&
-                           positive(s.dual_tolerance) && positive(s.inaccurate_ratio) &&
-                           positive(s.pivot_tolerance) && positive(s.max_condition);
+  const Scalar limits[] = {s.primal_tolerance, s.dual_tolerance, s.inaccurate_ratio,
+                           s.pivot_tolerance, s.max_condition};
+  bool settings_ok = (s.max_iterations >= 0) & (s.max_rebuilds >= 0) & (s.refinement_steps >= 0);
+  for (const Scalar v : limits) settings_ok &= (v > Scalar(0)) & (v < inf);
   if (!state_.hessian_ready || !shapes_ok || !directions_ok || !settings_ok ||
       !solver.loadVectors(f, lb, ub, lA, uA)) {
     return solver.refuse(QpStatus::InvalidInput);
@@ -138,11 +140,16 @@ QpSetupStatus QpSolver<Scalar, NumVars, MaxRows, MaxBlock>::setWarmStart(
     state_.warm_pending = false;
     return QpSetupStatus::InvalidInput;
   }
-  // Read by sign, whatever the type: 5 is Upper, −7 Lower, NaN Inactive.
+  // Read by sign, whatever the type: 5 is Upper, −7 Lower, NaN Inactive. Signed chars
+  // (activeSet()'s type) are copied as they are: the solve reads them by sign.
   signed char* warm = signData() + layout().warmSigns();
-  for (Eigen::Index c = 0; c < active.size(); ++c) {
-    const auto side = active(c);
-    warm[c] = static_cast<signed char>(side > 0 ? 1 : (side < 0 ? -1 : 0));
+  if constexpr (std::is_same_v<typename DerivedS::Scalar, signed char>) {
+    for (Eigen::Index c = 0; c < active.size(); ++c) warm[c] = active(c);
+  } else {
+    for (Eigen::Index c = 0; c < active.size(); ++c) {
+      const auto side = active(c);
+      warm[c] = static_cast<signed char>(side > 0 ? 1 : (side < 0 ? -1 : 0));
+    }
   }
   state_.warm_pending = true;
   return QpSetupStatus::Success;
