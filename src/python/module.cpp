@@ -379,11 +379,11 @@ void bindTrajectoryAndModel(py::module_& m) {
            py::arg("centre"), py::arg("radius") = 0.25,
            py::arg("velocity") = Eigen::Vector3d::Zero(), py::arg("time") = py::none())
       .def_property(
-          "centre", [](const O& o) { return o.centre; },
+          "centre", [](O& o) -> Eigen::Vector3d& { return o.centre; },
           [](O& o, const Numbers<double>& v) { o.centre = fixedVector<3>(v, "centre"); })
       .def_readwrite("radius", &O::radius)
       .def_property(
-          "velocity", [](const O& o) { return o.velocity; },
+          "velocity", [](O& o) -> Eigen::Vector3d& { return o.velocity; },
           [](O& o, const Numbers<double>& v) { o.velocity = fixedVector<3>(v, "velocity"); })
       .def_readwrite("time", &O::time);
 }

@@ -36,9 +36,8 @@ QpSetupStatus QpSolver<Scalar, NumVars, MaxRows, MaxBlock>::setHessian(
     const Eigen::MatrixBase<DerivedH>& hessian) {
   const QpSetupStatus status = core().setHessian(hessian);
   if (state_.largest_block <= maxBlock()) return status;
-  // A block beyond the workspace's: move to one for any H (set-up, once),
-  // with the last solve's answer and a pending warm start.
-  // (It grows once: the grown workspace holds any H.)
+  // A block beyond the workspace's: move, once, to one for any H (set-up),
+  // carrying the last solve's answer and a pending warm start.
   const detail::QpLayout from = layout();
   const detail::QpLayout to(numVars(), maxRows(), numVars());
   grown_.emplace(to.size());
